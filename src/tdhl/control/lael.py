@@ -1,0 +1,160 @@
+"""The low-level action execution layer (LAEL): Φ(h) = f_kin(h) + ε_dyn (eq. 1).
+
+At every control tick (100 Hz by default) the :class:`CartesianController`
+
+1. samples the current Cartesian segment (pose and twist of the TCP, world frame),
+2. solves IK (eq. 4) warm-started from the previous solution → θ_des,
+3. forms the joint velocity command θ̇ = J⁻¹·ẋ_des + K_pos·(θ_des − θ) + ε_dyn, where ε_dyn is the
+   PI compensation of the velocity error left by the last tick (eq. 1),
+4. adds the inverse-dynamics feed-forward τ = M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) (eq. 5), clipped to the
+   joint torque limits, and sends both to the robot's velocity servos.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tdhl.control.compensation import PIVelocityCompensator
+from tdhl.control.kinematics import fk_tcp, pose_error, solve_ik
+from tdhl.control.trajectory import CartesianSegment
+from tdhl.sim.robot import Robot
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LaelConfig:
+    """Gains and limits of the LAEL."""
+
+    control_hz: int = 100
+    """Control rate (Hz); must divide the physics rate."""
+    position_gain: float = 15.0
+    """K_pos (1/s): joint position error → velocity correction."""
+    pi_kp: float = 0.3
+    """Proportional gain of the PI velocity compensation (eq. 1)."""
+    pi_ki: float = 2.0
+    """Integral gain of the PI velocity compensation (eq. 1), 1/s."""
+    feedforward: bool = True
+    """Add the inverse-dynamics feed-forward torque (eq. 5)."""
+    compensation: bool = True
+    """Add the PI compensation ε_dyn (eq. 1)."""
+    max_speed_m_s: float = 0.25
+    """Default TCP speed limit (m/s)."""
+    max_accel_m_s2: float = 1.0
+    """TCP acceleration limit (m/s²)."""
+    max_angular_speed_rad_s: float = 1.5
+    """TCP angular speed limit (rad/s)."""
+
+    def __post_init__(self) -> None:
+        for name in ("control_hz", "max_speed_m_s", "max_accel_m_s2", "max_angular_speed_rad_s"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"LaelConfig.{name} must be positive, got {getattr(self, name)}")
+        if self.position_gain < 0:
+            raise ValueError(f"LaelConfig.position_gain must be >= 0, got {self.position_gain}")
+
+
+class CartesianController:
+    """Moves the TCP along straight Cartesian segments with IK + compensation."""
+
+    def __init__(self, robot: Robot, config: LaelConfig | None = None) -> None:
+        self.robot = robot
+        self.config = config or LaelConfig()
+        self.substeps = robot.world.check_rate(self.config.control_hz, "LAEL control")
+        self.dt_s = 1.0 / self.config.control_hz
+        self.pi = PIVelocityCompensator(kp=self.config.pi_kp, ki=self.config.pi_ki)
+        self.reset()
+
+    def reset(self) -> None:
+        """Hold the current configuration."""
+        q, _, _ = self.robot.joint_state()
+        self._q_des = q.copy()
+        self._qd_cmd = np.zeros(6)
+        self._qd_ff_prev = np.zeros(6)
+        self.pi.reset()
+        self._segment: CartesianSegment | None = None
+        self._t_seg = 0.0
+        self._target_world = self.robot.tcp_pose_world()
+        self.last_tracking_error_m = 0.0
+        self.last_ik_error_m = 0.0
+
+    # -- targets -------------------------------------------------------------------------------
+    @property
+    def target_pose_world(self) -> Array:
+        """The pose the controller is driving to (end of the current segment)."""
+        return self._target_world.copy()
+
+    def move_to(self, pose_world: Array, max_speed_m_s: float | None = None) -> float:
+        """Start a straight-line move of the TCP to ``pose_world``; returns its duration (s)."""
+        goal = np.asarray(pose_world, dtype=float)
+        if goal.shape != (4, 4) or not np.all(np.isfinite(goal)):
+            raise ValueError(f"target pose must be a finite 4x4 matrix, got {goal!r}")
+        if self._segment is not None:
+            start, _ = self._segment.sample(self._t_seg)
+        else:
+            start = self._target_world
+        self._segment = CartesianSegment.plan(
+            start,
+            goal,
+            max_speed_m_s=max_speed_m_s or self.config.max_speed_m_s,
+            max_accel_m_s2=self.config.max_accel_m_s2,
+            max_angular_speed_rad_s=self.config.max_angular_speed_rad_s,
+        )
+        self._t_seg = 0.0
+        self._target_world = goal.copy()
+        return self._segment.duration_s
+
+    @property
+    def segment_done(self) -> bool:
+        return self._segment is None or self._t_seg >= self._segment.duration_s
+
+    def tracking_error_m(self) -> float:
+        """Distance of the TCP from the current target (ground truth, m)."""
+        return float(np.linalg.norm(self.robot.tcp_pose_world()[:3, 3] - self._target_world[:3, 3]))
+
+    # -- the control tick ----------------------------------------------------------------------
+    def tick(self) -> None:
+        """Compute and send one control tick's commands (does not step physics)."""
+        robot = self.robot
+        q, qd, _ = robot.joint_state()
+        if self._segment is None:
+            pose_w, twist_w = self._target_world, np.zeros(6)
+        else:
+            self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
+            pose_w, twist_w = self._segment.sample(self._t_seg)
+        pose_b = robot.world_to_base(pose_w)
+        rot = robot.base_pose_inv[:3, :3]
+        twist_b = np.concatenate([rot @ twist_w[:3], rot @ twist_w[3:]])
+        ik = solve_ik(pose_b, self._q_des, max_iterations=8)
+        self.last_ik_error_m = ik.position_error_m
+        self._q_des = ik.q
+        jac = ik.jacobian
+        qd_ff = np.linalg.solve(jac.T @ jac + 1e-6 * np.eye(6), jac.T @ twist_b)
+        cmd = qd_ff + self.config.position_gain * (self._q_des - q)
+        if self.config.compensation:
+            cmd = cmd + self.pi.update(self._qd_cmd - qd, self.dt_s)
+        ff = None
+        if self.config.feedforward:
+            qdd = (qd_ff - self._qd_ff_prev) / self.dt_s
+            ff = robot.inverse_dynamics(q, qd, qdd)
+        self._qd_ff_prev = qd_ff
+        self._qd_cmd = cmd
+        robot.command_joint_velocities(cmd, ff)
+        tcp_b = fk_tcp(q)
+        self.last_tracking_error_m = float(np.linalg.norm(pose_error(pose_b, tcp_b)[:3]))
+
+    def step(self) -> None:
+        """One control tick followed by the physics steps it spans."""
+        self.tick()
+        self.robot.world.step(self.substeps)
+
+    def run(self, max_time_s: float, tol_m: float = 1e-3) -> bool:
+        """Tick until the segment is done and the TCP is within ``tol_m``; False on timeout."""
+        n = round(max_time_s / self.dt_s)
+        for _ in range(n):
+            self.step()
+            if self.segment_done and self.last_tracking_error_m < tol_m:
+                return True
+        return False

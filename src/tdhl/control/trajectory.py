@@ -1,0 +1,112 @@
+"""Cartesian trajectory interpolation within speed and acceleration limits.
+
+A straight-line position path with a trapezoidal speed profile, and orientation by spherical
+linear interpolation driven by the same normalised progress, so the TCP arrives at the goal pose
+with zero velocity. The duration is the smallest that keeps both the linear speed/acceleration and
+the angular speed within their limits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tdhl.control.kinematics import rotation_log
+
+Array = NDArray[np.float64]
+
+
+def _axis_angle_matrix(rotvec: Array) -> Array:
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = rotvec / angle
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * (kx @ kx)
+
+
+@dataclass(frozen=True)
+class TrapezoidProfile:
+    """Normalised progress s(t) ∈ [0, 1] of a rest-to-rest trapezoidal speed profile."""
+
+    duration_s: float
+    accel_time_s: float
+
+    @staticmethod
+    def plan(distance: float, max_speed: float, max_accel: float) -> TrapezoidProfile:
+        if max_speed <= 0 or max_accel <= 0:
+            raise ValueError(
+                f"speed and acceleration limits must be positive, got {max_speed}, {max_accel}"
+            )
+        if distance <= 0:
+            return TrapezoidProfile(0.0, 0.0)
+        t_acc = max_speed / max_accel
+        if max_accel * t_acc**2 >= distance:  # triangular: never reaches max speed
+            t_acc = math.sqrt(distance / max_accel)
+            return TrapezoidProfile(2 * t_acc, t_acc)
+        cruise = (distance - max_accel * t_acc**2) / max_speed
+        return TrapezoidProfile(2 * t_acc + cruise, t_acc)
+
+    def progress(self, t_s: float) -> tuple[float, float]:
+        """(s, ds/dt) at time ``t_s``."""
+        big_t, ta = self.duration_s, self.accel_time_s
+        if big_t <= 0 or t_s >= big_t:
+            return 1.0, 0.0
+        if t_s <= 0:
+            return 0.0, 0.0
+        v_peak = 1.0 / (big_t - ta)  # normalised cruise speed: area under profile = 1
+        a = v_peak / ta
+        if t_s < ta:
+            return 0.5 * a * t_s**2, a * t_s
+        if t_s <= big_t - ta:
+            return 0.5 * a * ta**2 + v_peak * (t_s - ta), v_peak
+        rem = big_t - t_s
+        return 1.0 - 0.5 * a * rem**2, a * rem
+
+
+@dataclass(frozen=True)
+class CartesianSegment:
+    """A straight-line move of the TCP from ``start`` to ``goal`` (4×4 world poses)."""
+
+    start: Array
+    goal: Array
+    profile: TrapezoidProfile
+    rotvec: Array
+
+    @staticmethod
+    def plan(
+        start: Array,
+        goal: Array,
+        *,
+        max_speed_m_s: float,
+        max_accel_m_s2: float = 1.0,
+        max_angular_speed_rad_s: float = 1.5,
+    ) -> CartesianSegment:
+        start = np.asarray(start, dtype=float)
+        goal = np.asarray(goal, dtype=float)
+        if not (np.all(np.isfinite(start)) and np.all(np.isfinite(goal))):
+            raise ValueError("trajectory endpoints must be finite poses")
+        distance = float(np.linalg.norm(goal[:3, 3] - start[:3, 3]))
+        rotvec = rotation_log(goal[:3, :3] @ start[:3, :3].T)
+        angle = float(np.linalg.norm(rotvec))
+        lin = TrapezoidProfile.plan(distance, max_speed_m_s, max_accel_m_s2)
+        ang = TrapezoidProfile.plan(angle, max_angular_speed_rad_s, max_angular_speed_rad_s * 4.0)
+        profile = lin if lin.duration_s >= ang.duration_s else ang
+        return CartesianSegment(start, goal, profile, rotvec)
+
+    @property
+    def duration_s(self) -> float:
+        return self.profile.duration_s
+
+    def sample(self, t_s: float) -> tuple[Array, Array]:
+        """Pose (4×4) and twist (6: linear m/s, angular rad/s) at time ``t_s``."""
+        s, sd = self.profile.progress(t_s)
+        pose = np.eye(4)
+        delta = self.goal[:3, 3] - self.start[:3, 3]
+        pose[:3, 3] = self.start[:3, 3] + s * delta
+        pose[:3, :3] = _axis_angle_matrix(s * self.rotvec) @ self.start[:3, :3]
+        twist = np.concatenate([sd * delta, sd * self.rotvec])
+        return pose, twist

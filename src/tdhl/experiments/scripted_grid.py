@@ -1,0 +1,119 @@
+"""Run the scripted grasp-and-place over objects × seeds in parallel worker processes."""
+
+from __future__ import annotations
+
+import math
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+from tdhl.sim.catalog import load_catalog
+from tdhl.util import cap_threads
+
+_CELL: Any = None
+_CATALOG_PATH: str | None = None
+
+
+def _init_worker(catalog_path: str | None) -> None:
+    global _CELL, _CATALOG_PATH
+    cap_threads(1)
+    from tdhl.experiments.scripted_demo import GraspPlaceCell
+
+    _CATALOG_PATH = catalog_path
+    _CELL = GraspPlaceCell(load_catalog(catalog_path))
+
+
+def _run_one(job: tuple[str, int]) -> dict[str, object]:
+    name, seed = job
+    assert _CELL is not None
+    return _CELL.run_episode(_CELL.catalog.get(name), seed).as_dict()
+
+
+def wilson_ci95(successes: int, trials: int) -> tuple[float, float]:
+    """Wilson score interval (95 %) of a success rate."""
+    if trials == 0:
+        return (0.0, 1.0)
+    z = 1.959963984540054
+    p = successes / trials
+    denom = 1 + z * z / trials
+    centre = (p + z * z / (2 * trials)) / denom
+    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def run_scripted_grid(
+    objects: str | Path | None = None,
+    object_set: str = "train",
+    seeds: list[int] | None = None,
+    workers: int = 1,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Scripted episodes for every object of ``object_set`` × ``seeds``; returns a summary."""
+    catalog = load_catalog(objects)
+    specs = catalog.select(object_set)
+    seeds = seeds or [0]
+    jobs = [(spec.name, seed) for spec in specs for seed in seeds]
+    catalog_path = str(catalog.path)
+    episodes: list[dict[str, object]] = []
+    if workers <= 1:
+        _init_worker(catalog_path)
+        for i, job in enumerate(jobs):
+            episodes.append(_run_one(job))
+            if progress:
+                print(f"[{i + 1}/{len(jobs)}] {job[0]} seed {job[1]}", file=sys.stderr)
+    else:
+        with ProcessPoolExecutor(
+            max_workers=workers, initializer=_init_worker, initargs=(catalog_path,)
+        ) as pool:
+            for i, ep in enumerate(pool.map(_run_one, jobs)):
+                episodes.append(ep)
+                if progress:
+                    print(
+                        f"[{i + 1}/{len(jobs)}] {ep['object_name']} seed {ep['seed']}",
+                        file=sys.stderr,
+                    )
+    return summarise(episodes, object_set)
+
+
+def summarise(episodes: list[dict[str, object]], object_set: str) -> dict[str, Any]:
+    by_class: dict[str, list[bool]] = {}
+    for ep in episodes:
+        by_class.setdefault(str(ep["material_class"]), []).append(bool(ep["success"]))
+    n = len(episodes)
+    k = sum(bool(ep["success"]) for ep in episodes)
+    return {
+        "object_set": object_set,
+        "trials": n,
+        "success_rate": k / n if n else 0.0,
+        "success_ci95": list(wilson_ci95(k, n)),
+        "per_class": {
+            cls: {
+                "trials": len(v),
+                "success_rate": sum(v) / len(v),
+                "success_ci95": list(wilson_ci95(sum(v), len(v))),
+            }
+            for cls, v in sorted(by_class.items())
+        },
+        "mean_time_s": sum(float(ep["time_s"]) for ep in episodes) / n if n else 0.0,  # type: ignore[arg-type]
+        "failures": [
+            {"object": ep["object_name"], "seed": ep["seed"], "reason": ep["reason"]}
+            for ep in episodes
+            if not ep["success"]
+        ],
+        "episodes": episodes,
+    }
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    lines = [
+        f"scripted grasp-and-place on '{summary['object_set']}': "
+        f"{summary['success_rate'] * 100:.1f} % of {summary['trials']} "
+        f"(95 % CI {summary['success_ci95'][0] * 100:.1f}–{summary['success_ci95'][1] * 100:.1f})",
+        f"mean episode time {summary['mean_time_s']:.1f} s (simulated)",
+    ]
+    for cls, row in summary["per_class"].items():
+        lines.append(f"  {cls:10s} {row['success_rate'] * 100:5.1f} % of {row['trials']}")
+    for fail in summary["failures"]:
+        lines.append(f"  FAIL {fail['object']} seed {fail['seed']}: {fail['reason']}")
+    return "\n".join(lines)
