@@ -111,7 +111,7 @@ def rotation_log(r: Array) -> Array:
 
 
 def pose_error(target: Array, current: Array) -> Array:
-    """6-vector error (position m, rotation vector rad) from ``current`` to ``target``, base frame."""
+    """6-vector error (position m, rotation vector rad) from ``current`` to ``target`` (base)."""
     err = np.empty(6)
     err[:3] = target[:3, 3] - current[:3, 3]
     err[3:] = rotation_log(target[:3, :3] @ current[:3, :3].T)

@@ -115,7 +115,7 @@ def _rot_x(angle_rad: float) -> NDArray[np.float64]:
 def _cyl_inertia(
     mass_kg: float, radius_m: float, length_m: float, axis: int
 ) -> tuple[float, float, float]:
-    """Diagonal inertia (kg·m²) of a solid cylinder whose symmetry axis is ``axis`` (0=x,1=y,2=z)."""
+    """Diagonal inertia (kg·m²) of a solid cylinder with symmetry axis ``axis`` (0=x,1=y,2=z)."""
     i_axial = 0.5 * mass_kg * radius_m**2
     i_trans = mass_kg * (3 * radius_m**2 + length_m**2) / 12.0
     diag = [i_trans, i_trans, i_trans]

@@ -1,0 +1,244 @@
+"""Seeded disturbances: wind drag with gusts, randomly moving obstacles (and see
+:class:`~tdhl.sim.scenes.VibratingPlatform` for the shaker).
+
+Wind is aerodynamic drag on the exposed objects, F = ½·ρ·C_d·A·|v|·v with v the wind velocity
+relative to the object, A the object's area projected normal to the wind. The wind speed follows
+an Ornstein–Uhlenbeck process (gusts) around a mean drawn per episode from the configured range,
+and the direction drifts slowly. Everything draws from the ``numpy.random.Generator`` passed in.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet
+from numpy.typing import NDArray
+
+from tdhl.sim.world import World
+
+Array = NDArray[np.float64]
+
+AIR_DENSITY_KG_M3 = 1.204  # dry air at 20 °C, sea level
+DRAG_COEFFICIENT = 1.05  # a cube face-on (Hoerner, Fluid-Dynamic Drag); spheres ≈ 0.47
+
+
+@dataclass(frozen=True)
+class WindConfig:
+    """Wind model settings."""
+
+    speed_range_m_s: tuple[float, float] = (0.0, 5.0)
+    """Range of the episode's mean wind speed, and hard bounds of the gusting speed (m/s)."""
+    gust_sigma_m_s: float = 1.0
+    """Stationary standard deviation of the OU gust around the mean (m/s)."""
+    gust_time_constant_s: float = 0.5
+    """Correlation time of the gusts (s)."""
+    direction_drift_rad_s: float = 0.2
+    """Standard deviation rate of the direction's random walk (rad/√s)."""
+    drag_coefficient: float = DRAG_COEFFICIENT
+    """C_d of the exposed objects."""
+
+    def __post_init__(self) -> None:
+        lo, hi = self.speed_range_m_s
+        if not (0.0 <= lo <= hi) or not math.isfinite(hi):
+            raise ValueError(f"WindConfig.speed_range_m_s must satisfy 0 <= lo <= hi, got "
+                             f"{self.speed_range_m_s}")
+        if self.gust_sigma_m_s < 0 or self.gust_time_constant_s <= 0:
+            raise ValueError("WindConfig.gust_sigma_m_s must be >= 0 and "
+                             "gust_time_constant_s > 0")
+
+
+DEFAULT_WIND = WindConfig()
+STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0))
+
+
+class Wind:
+    """Applies gusting wind drag to registered bodies before every physics step."""
+
+    def __init__(self, world: World, rng: np.random.Generator, config: WindConfig = DEFAULT_WIND,
+                 name: str = "wind") -> None:
+        self.world = world
+        self.rng = rng
+        self.config = config
+        self.name = name
+        self._bodies: dict[int, Array] = {}  # body id → AABB extents (m)
+        self.mean_speed_m_s = 0.0
+        self.speed_m_s = 0.0
+        self.direction_rad = 0.0
+        self.enabled = False
+
+    def reset(self) -> None:
+        """Draw this episode's mean speed and direction; start the gust at the mean."""
+        lo, hi = self.config.speed_range_m_s
+        self.mean_speed_m_s = float(self.rng.uniform(lo, hi))
+        self.speed_m_s = self.mean_speed_m_s
+        self.direction_rad = float(self.rng.uniform(-math.pi, math.pi))
+        self._bodies.clear()
+        self.enabled = hi > 0
+        if self.enabled:
+            self.world.add_hook(self.name, self._apply)
+        else:
+            self.world.remove_hook(self.name)
+
+    def stop(self) -> None:
+        self.enabled = False
+        self.world.remove_hook(self.name)
+
+    def expose(self, body_id: int) -> None:
+        """Register a body as exposed to the wind (its AABB fixes its frontal area)."""
+        c = self.world.client
+        lo, hi = (np.asarray(v) for v in c.getAABB(body_id, -1))
+        for link in range(c.getNumJoints(body_id)):
+            l2, h2 = (np.asarray(v) for v in c.getAABB(body_id, link))
+            lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
+        self._bodies[body_id] = hi - lo
+
+    def velocity_m_s(self) -> Array:
+        """Current wind velocity (horizontal, world frame)."""
+        return self.speed_m_s * np.array(
+            [math.cos(self.direction_rad), math.sin(self.direction_rad), 0.0]
+        )
+
+    def drag_force_n(self, body_id: int) -> Array:
+        """Drag on ``body_id`` now: ½ρC_dA|v_rel|v_rel (N, world frame)."""
+        lin, _ = self.world.client.getBaseVelocity(body_id)
+        rel = self.velocity_m_s() - np.asarray(lin)
+        rel[2] = 0.0
+        speed = float(np.linalg.norm(rel))
+        if speed == 0.0:
+            return np.zeros(3)
+        ext = self._bodies[body_id]
+        ux, uy = abs(rel[0]) / speed, abs(rel[1]) / speed
+        area = ux * ext[1] * ext[2] + uy * ext[0] * ext[2]
+        out: Array = 0.5 * AIR_DENSITY_KG_M3 * self.config.drag_coefficient * area * speed * rel
+        return out
+
+    def _advance(self, dt_s: float) -> None:
+        cfg = self.config
+        theta = 1.0 / cfg.gust_time_constant_s
+        noise = cfg.gust_sigma_m_s * math.sqrt(2 * theta * dt_s)
+        self.speed_m_s += theta * (self.mean_speed_m_s - self.speed_m_s) * dt_s
+        self.speed_m_s += noise * float(self.rng.standard_normal())
+        lo, hi = cfg.speed_range_m_s
+        self.speed_m_s = min(hi, max(lo, self.speed_m_s))
+        self.direction_rad += cfg.direction_drift_rad_s * math.sqrt(dt_s) * float(
+            self.rng.standard_normal()
+        )
+
+    def _apply(self, world: World) -> None:
+        self._advance(world.dt_s)
+        c = world.client
+        for body_id in self._bodies:
+            force = self.drag_force_n(body_id)
+            pos, _ = c.getBasePositionAndOrientation(body_id)
+            c.applyExternalForce(body_id, -1, force.tolist(), pos, pybullet.WORLD_FRAME)
+
+
+@dataclass(frozen=True)
+class ObstacleConfig:
+    """A box that crosses the workspace at a random time."""
+
+    size_m: tuple[float, float, float] = (0.05, 0.05, 0.10)
+    speed_range_m_s: tuple[float, float] = (0.05, 0.15)
+    start_time_range_s: tuple[float, float] = (1.0, 8.0)
+    max_push_force_n: float = 40.0
+    """Force limit of the obstacle's drive: it pushes objects but yields to the arm."""
+    workspace_centre_xy: tuple[float, float] = (0.5, 0.0)
+    workspace_radius_m: float = 0.3
+
+
+class MovingObstacle:
+    """A kinematically-driven box (a fixed constraint whose pivot moves along a line)."""
+
+    PARK_XYZ = (0.3, 0.9, 0.5)
+
+    def __init__(self, world: World, rng: np.random.Generator,
+                 config: ObstacleConfig | None = None, name: str = "obstacle") -> None:
+        self.world = world
+        self.rng = rng
+        self.config = config or ObstacleConfig()
+        c = world.client
+        half = [s / 2 for s in self.config.size_m]
+        col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
+        vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
+                                  rgbaColor=(0.9, 0.2, 0.2, 1.0))
+        self.body_id = c.createMultiBody(1.0, col, vis, basePosition=self.PARK_XYZ)
+        world.add_body(name, self.body_id)
+        c.changeDynamics(self.body_id, -1, lateralFriction=0.3)
+        self._constraint = c.createConstraint(
+            self.body_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+            list(self.PARK_XYZ),
+        )
+        c.changeConstraint(self._constraint, maxForce=self.config.max_push_force_n)
+        self._hook = f"{name}_drive"
+        self.start_s = math.inf
+        self._from = np.zeros(3)
+        self._to = np.zeros(3)
+        self._duration_s = 0.0
+
+    def reset(self, t0_s: float) -> None:
+        """Plan this episode's crossing (a chord through the workspace circle)."""
+        cfg = self.config
+        c = self.world.client
+        c.resetBasePositionAndOrientation(self.body_id, self.PARK_XYZ, (0, 0, 0, 1))
+        c.changeConstraint(self._constraint, list(self.PARK_XYZ),
+                           maxForce=cfg.max_push_force_n)
+        ang = float(self.rng.uniform(-math.pi, math.pi))
+        offset = float(self.rng.uniform(-0.5, 0.5)) * cfg.workspace_radius_m
+        centre = np.asarray(cfg.workspace_centre_xy)
+        direction = np.array([math.cos(ang), math.sin(ang)])
+        normal = np.array([-direction[1], direction[0]])
+        z = cfg.size_m[2] / 2 + 0.001
+        a = centre + offset * normal - cfg.workspace_radius_m * direction
+        b = centre + offset * normal + cfg.workspace_radius_m * direction
+        self._from = np.array([a[0], a[1], z])
+        self._to = np.array([b[0], b[1], z])
+        speed = float(self.rng.uniform(*cfg.speed_range_m_s))
+        self._duration_s = 2 * cfg.workspace_radius_m / speed
+        self.start_s = t0_s + float(self.rng.uniform(*cfg.start_time_range_s))
+        self.world.add_hook(self._hook, self._drive)
+
+    def stop(self) -> None:
+        self.world.remove_hook(self._hook)
+
+    def pivot(self, t_s: float) -> Array | None:
+        """Commanded position at ``t_s``, or None while parked."""
+        s = (t_s - self.start_s) / self._duration_s
+        if s < 0 or s > 1:
+            return None
+        out: Array = self._from + s * (self._to - self._from)
+        return out
+
+    def _drive(self, world: World) -> None:
+        pos = self.pivot(world.time_s)
+        c = world.client
+        if pos is None:
+            if world.time_s > self.start_s + self._duration_s:
+                c.changeConstraint(self._constraint, list(self.PARK_XYZ),
+                                   maxForce=self.config.max_push_force_n * 10)
+                c.resetBasePositionAndOrientation(self.body_id, self.PARK_XYZ, (0, 0, 0, 1))
+                self.stop()
+            return
+        if world.time_s - self.start_s < world.dt_s:
+            c.resetBasePositionAndOrientation(self.body_id, pos.tolist(), (0, 0, 0, 1))
+        c.changeConstraint(self._constraint, pos.tolist(), maxForce=self.config.max_push_force_n)
+
+
+@dataclass(frozen=True)
+class DisturbanceConfig:
+    """Which disturbances an episode has."""
+
+    wind: WindConfig | None = None
+    obstacle: ObstacleConfig | None = None
+
+    @staticmethod
+    def level(name: str) -> DisturbanceConfig:
+        """``none`` | ``default`` (wind 0–5 m/s, an obstacle) | ``stress`` (wind 7–10 m/s)."""
+        if name == "none":
+            return DisturbanceConfig()
+        if name == "default":
+            return DisturbanceConfig(wind=DEFAULT_WIND, obstacle=ObstacleConfig())
+        if name == "stress":
+            return DisturbanceConfig(wind=STRESS_WIND, obstacle=ObstacleConfig())
+        raise ValueError(f"unknown disturbance level {name!r}; known: none, default, stress")
