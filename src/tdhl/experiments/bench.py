@@ -9,6 +9,7 @@ inverse-dynamics feed-forward torques re-applied every step), ``ik_dls_us`` / ``
 
 from __future__ import annotations
 
+import math
 import platform
 import statistics
 import time
@@ -45,6 +46,18 @@ def _median_us(fn: Callable[[], Any], n: int) -> float:
     return float(statistics.median(samples))
 
 
+def _matrix_to_quat(rot: np.ndarray) -> list[float]:
+    """xyzw quaternion of a rotation matrix (Shepperd's method, w-first branch is enough here)."""
+    w = math.sqrt(max(0.0, 1.0 + rot[0, 0] + rot[1, 1] + rot[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + rot[0, 0] - rot[1, 1] - rot[2, 2])) / 2,
+                      rot[2, 1] - rot[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - rot[0, 0] + rot[1, 1] - rot[2, 2])) / 2,
+                      rot[0, 2] - rot[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - rot[0, 0] - rot[1, 1] + rot[2, 2])) / 2,
+                      rot[1, 0] - rot[0, 1])
+    return [x, y, z, w]
+
+
 def run_bench(quick: bool = False) -> dict[str, Any]:
     """Run the benchmarks and return one flat dict (see the module docstring)."""
     steps = 500 if quick else 3000
@@ -58,7 +71,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     controller = CartesianController(robot)
     controller.step()  # real commands in place (velocity servos, gravity feed-forward)
     ff = robot._ff_torque.copy()
-    cid = world.client._client  # the raw physics client id behind the BulletClient
+    cid = world.client.client_id
     raw_step = pybullet.stepSimulation
 
     def bare(n: int) -> None:
@@ -87,19 +100,23 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     target = fk_tcp(q + 0.01)
     ik_dls = _median_us(lambda: solve_ik(target, q), 200)
     c = world.client
-    pos = target[:3, 3]
-    base_target = robot.base_to_world(target)
-    ik_pb = _median_us(
-        lambda: c.calculateInverseKinematics(
-            robot.id,
-            robot.tcp_link,
-            base_target[:3, 3].tolist(),
-            maxNumIterations=50,
-            residualThreshold=1e-5,
-        ),
-        200,
-    )
-    del pos
+    # PyBullet's IK works in the world frame, with the full pose as the target.
+    world_target = robot.base_to_world(target)
+    quat = _matrix_to_quat(world_target[:3, :3])
+    for j, angle in zip(robot.arm_joints, q, strict=True):
+        c.resetJointState(robot.id, j, float(angle))
+
+    def pybullet_ik() -> Any:
+        return c.calculateInverseKinematics(
+            robot.id, robot.tcp_link, world_target[:3, 3].tolist(), quat,
+            maxNumIterations=100, residualThreshold=1e-6,
+        )
+
+    ik_pb = _median_us(pybullet_ik, 200)
+    # Accuracy of each solver's answer, checked with the DH model (one solve each).
+    sol = np.asarray(pybullet_ik()[:6])
+    ik_pb_err = float(np.linalg.norm(fk_tcp(sol)[:3, 3] - target[:3, 3]))
+    ik_dls_err = solve_ik(target, q).position_error_m
     tick = _median_us(controller.tick, 200)
     world.close()
     return {
@@ -109,6 +126,8 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "world_ff_physics_steps_per_s": round(statistics.median(ff_rates), 1),
         "ik_dls_us": round(ik_dls, 1),
         "ik_pybullet_us": round(ik_pb, 1),
+        "ik_dls_error_m": ik_dls_err,
+        "ik_pybullet_error_m": ik_pb_err,
         "lael_tick_us": round(tick, 1),
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),

@@ -69,7 +69,9 @@ class GraspPlaceCell:
     def close(self) -> None:
         self.world.close()
 
-    def reset(self, spec: ObjectSpec, rng: np.random.Generator) -> tuple[SpawnedObject, np.ndarray]:
+    def reset(
+        self, spec: ObjectSpec, rng: np.random.Generator, settle_steps: int = 100
+    ) -> tuple[SpawnedObject, np.ndarray]:
         """Fresh episode: clean scene state, object at a random pose, target 15–30 cm away."""
         if self._object is not None:
             self.world.remove_body(self._object.name)
@@ -91,7 +93,7 @@ class GraspPlaceCell:
         self.target = move_target_zone(
             self.world, self.target, (float(target[0]), float(target[1]))
         )
-        self.world.step(100)  # let the object settle
+        self.world.step(settle_steps)  # let the object settle
         return obj, target
 
     def run_episode(

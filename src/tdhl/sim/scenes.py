@@ -125,7 +125,8 @@ class VibratingPlatform:
             halfExtents=(half, half, self.thickness_m / 2),
             rgbaColor=(0.3, 0.3, 0.35, 1.0),
         )
-        base_z = TABLE_TOP_Z_M + self.thickness_m / 2 + 0.001
+        # Raised 5 mm so a 3 mm downward stroke never touches the table.
+        base_z = TABLE_TOP_Z_M + self.thickness_m / 2 + 0.005
         self.top_z_m = base_z + self.thickness_m / 2
         self.centre_xy = centre_xy
         self.body_id = c.createMultiBody(
@@ -198,7 +199,7 @@ class VibratingPlatform:
             targetPositions=[pos * float(ax[0]), pos * float(ax[1]), pos * float(ax[2])],
             targetVelocities=[vel * float(ax[0]), vel * float(ax[1]), vel * float(ax[2])],
             forces=[5000.0] * 3,
-            positionGains=[0.5] * 3,
+            positionGains=[1.0] * 3,
             velocityGains=[1.0] * 3,
         )
 
@@ -236,7 +237,7 @@ def build_peg_hole(
     clearance_m: float = PEG_HOLE_CLEARANCE_M,
     depth_m: float = 0.04,
     name: str | None = None,
-    segments: int = 24,
+    segments: int = 16,
 ) -> PegHoleFixture:
     """A hole block for a ``square`` peg (side) or a ``round`` peg (diameter).
 
@@ -244,6 +245,9 @@ def build_peg_hole(
     their inner faces tangent to the circle of radius r + clearance, so the narrowest gap (at
     each face centre) is exactly the clearance.
     """
+    if not 3 <= segments <= 16:
+        # PyBullet's shape arrays hold at most 16 children (more crashes the server).
+        raise ValueError(f"round hole segments must be within [3, 16], got {segments}")
     if shape not in ("square", "round"):
         raise ValueError(f"peg-hole shape must be 'square' or 'round', got {shape!r}")
     if peg_size_m <= 0 or clearance_m < 0 or depth_m <= 0:

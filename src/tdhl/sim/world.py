@@ -1,7 +1,8 @@
 """The :class:`World`: one PyBullet client, 1 kHz physics, bodies by name, hooks, save/restore.
 
 Everything in tdhl that touches PyBullet receives a ``World`` and calls through
-``world.client`` (a ``BulletClient`` bound to its own physics server), never the global client,
+``world.client`` (a :class:`~tdhl.sim.client.PhysicsClient` bound to its own physics server),
+never the global client,
 so several worlds can live in one process and one per worker process.
 """
 
@@ -13,7 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import pybullet
-from pybullet_utils.bullet_client import BulletClient
+
+from tdhl.sim.client import PhysicsClient
 
 PhysicsHook = Callable[["World"], None]
 
@@ -61,7 +63,7 @@ class World:
                 import warnings
 
                 warnings.warn("WorldConfig.gui=True but no DISPLAY; using DIRECT", stacklevel=2)
-        self.client: Any = BulletClient(connection_mode=mode)
+        self.client: Any = PhysicsClient(mode)
         self.dt_s = 1.0 / self.config.physics_hz
         self._bodies: dict[str, int] = {}
         self._hooks: list[tuple[str, PhysicsHook]] = []
