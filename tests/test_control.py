@@ -1,0 +1,91 @@
+"""LAEL: trajectory limits, PI compensation (eq. 1), slip loop (eq. 7), tracking, bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from tdhl.control.compensation import PIVelocityCompensator, slip_force_adjustment
+from tdhl.control.kinematics import top_down_pose
+from tdhl.control.lael import CartesianController, LaelConfig
+from tdhl.control.trajectory import CartesianSegment, TrapezoidProfile
+from tdhl.sim.robot import Robot
+from tdhl.sim.world import World
+
+
+def test_trapezoid_respects_limits_and_ends_at_rest() -> None:
+    prof = TrapezoidProfile.plan(0.3, max_speed=0.25, max_accel=1.0)
+    ts = np.linspace(0, prof.duration_s, 2001)
+    s, sd = zip(*(prof.progress(float(t)) for t in ts), strict=True)
+    assert s[0] == 0.0 and s[-1] == pytest.approx(1.0)
+    assert max(sd) * 0.3 <= 0.25 + 1e-9
+    assert np.all(np.diff(s) >= -1e-12)
+    assert prof.progress(prof.duration_s)[1] == 0.0
+
+
+def test_segment_twist_matches_finite_difference() -> None:
+    a = top_down_pose([0.5, 0.0, 0.2], 0.0)
+    b = top_down_pose([0.4, 0.2, 0.1], 0.8)
+    seg = CartesianSegment.plan(a, b, max_speed_m_s=0.2)
+    t, h = seg.duration_s / 3, 1e-5
+    p1, twist = seg.sample(t)
+    p2, _ = seg.sample(t + h)
+    assert np.allclose((p2[:3, 3] - p1[:3, 3]) / h, twist[:3], atol=1e-4)
+    end, _ = seg.sample(seg.duration_s)
+    assert np.allclose(end, b, atol=1e-9)
+
+
+def test_pi_compensator_is_eq1_with_antiwindup() -> None:
+    pi = PIVelocityCompensator(kp=0.5, ki=2.0, integral_limit=0.1)
+    err = np.full(6, 0.2)
+    out = pi.update(err, 0.01)
+    assert np.allclose(out, 0.5 * 0.2 + 2.0 * 0.2 * 0.01)
+    for _ in range(1000):
+        out = pi.update(err, 0.01)
+    assert np.allclose(out, 0.5 * 0.2 + 2.0 * 0.1)  # integral clamped
+    with pytest.raises(ValueError, match="gains"):
+        PIVelocityCompensator(kp=-1.0)
+
+
+def test_slip_adjustment_is_eq7() -> None:
+    assert slip_force_adjustment(0.2) == 0.0
+    assert slip_force_adjustment(1.2) == pytest.approx(0.1 * 1.0)
+    assert slip_force_adjustment(0.0) == pytest.approx(-0.1 * 0.04)
+    assert slip_force_adjustment(2.2, beta=0.5) == pytest.approx(0.5 * 4.0)
+    with pytest.raises(ValueError):
+        slip_force_adjustment(math.nan)
+
+
+@pytest.mark.parametrize("feedforward,compensation", [(True, True), (False, False)])
+def test_lael_reaches_targets_within_1mm(
+    robot_world: tuple[World, Robot], feedforward: bool, compensation: bool
+) -> None:
+    _, robot = robot_world
+    ctrl = CartesianController(robot, LaelConfig(feedforward=feedforward,
+                                                 compensation=compensation))
+    for xyz, yaw in (([0.5, -0.1, 0.1], 0.3), ([0.4, 0.2, 0.25], -1.0), ([0.65, 0.0, 0.05], 1.2)):
+        target = top_down_pose(np.array(xyz), yaw)
+        ctrl.move_to(target)
+        assert ctrl.run(6.0, tol_m=1e-3), f"did not reach {xyz}"
+        assert ctrl.tracking_error_m() < 1e-3
+
+
+def test_bad_commands_raise(robot_world: tuple[World, Robot]) -> None:
+    _, robot = robot_world
+    ctrl = CartesianController(robot)
+    bad = np.eye(4)
+    bad[0, 3] = math.inf
+    with pytest.raises(ValueError, match="finite"):
+        ctrl.move_to(bad)
+    with pytest.raises(ValueError, match="finite"):
+        robot.command_joint_velocities(np.array([0, 0, math.nan, 0, 0, 0]))
+    with pytest.raises(ValueError, match="6 finite"):
+        robot.command_joint_velocities(np.zeros(5))
+    with pytest.raises(ValueError, match="finite"):
+        robot.grip(math.nan)
+    with pytest.raises(ValueError, match="control_hz"):
+        LaelConfig(control_hz=0)
+    with pytest.raises(ValueError, match="divide"):
+        CartesianController(robot, LaelConfig(control_hz=300))

@@ -1,0 +1,88 @@
+"""Wind drag with OU gusts, and the moving obstacle: physics formula, bounds, seeding."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tdhl.sim.bodies import BodyBuilder
+from tdhl.sim.catalog import load_catalog
+from tdhl.sim.disturbances import (
+    AIR_DENSITY_KG_M3,
+    DisturbanceConfig,
+    MovingObstacle,
+    Wind,
+    WindConfig,
+)
+from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
+from tdhl.sim.world import World
+
+
+def test_drag_force_is_half_rho_cd_a_v2(world: World) -> None:
+    spec = load_catalog().get("steel_cube_40")
+    obj = BodyBuilder(world).spawn(spec, (0.0, 0.0, 1.0))
+    wind = Wind(world, np.random.default_rng(0), WindConfig(speed_range_m_s=(4.0, 4.0)))
+    wind.reset()
+    wind.direction_rad = 0.0  # along +x: frontal area is the y-z face
+    wind.expose(obj.body_id)
+    force = wind.drag_force_n(obj.body_id)
+    ext = np.ptp(np.array(world.client.getAABB(obj.body_id, -1)), axis=0)
+    expected = 0.5 * AIR_DENSITY_KG_M3 * 1.05 * ext[1] * ext[2] * 16.0
+    assert force[0] == pytest.approx(expected, rel=1e-6)
+    assert abs(force[1]) < 1e-12 and force[2] == 0.0
+
+
+def test_gusts_stay_in_range_and_are_seeded(world: World) -> None:
+    def speeds(seed: int) -> np.ndarray:
+        wind = Wind(world, np.random.default_rng(seed), WindConfig(speed_range_m_s=(7.0, 10.0)))
+        wind.reset()
+        out = []
+        for _ in range(5000):
+            wind._advance(0.001)
+            out.append(wind.speed_m_s)
+        return np.array(out)
+
+    a, b = speeds(3), speeds(3)
+    assert np.array_equal(a, b)
+    assert a.min() >= 7.0 and a.max() <= 10.0
+    assert np.std(a) > 0.1  # it gusts
+    assert not np.array_equal(a, speeds(4))
+
+
+def test_wind_pushes_a_light_ball_downwind(world: World) -> None:
+    build_table(world)
+    spec = load_catalog().get("pp_sphere_30")
+    obj = BodyBuilder(world).spawn_resting(spec, (0.5, 0.0), 0.0, TABLE_TOP_Z_M)
+    wind = Wind(world, np.random.default_rng(0), WindConfig(speed_range_m_s=(10.0, 10.0)))
+    wind.reset()
+    wind.direction_rad = 0.0
+    wind.config = WindConfig(speed_range_m_s=(10.0, 10.0), direction_drift_rad_s=0.0)
+    wind.expose(obj.body_id)
+    world.step(1000)
+    x = world.client.getBasePositionAndOrientation(obj.body_id)[0][0]
+    assert x > 0.5 + 0.005
+
+
+def test_obstacle_crosses_the_workspace_and_parks(world: World) -> None:
+    build_table(world)
+    obstacle = MovingObstacle(world, np.random.default_rng(1))
+    obstacle.reset(world.time_s)
+    assert np.isfinite(obstacle.start_s)
+    positions = []
+    t_end = obstacle.start_s + obstacle._duration_s + 0.5
+    while world.time_s < t_end:
+        world.step(10)
+        positions.append(world.client.getBasePositionAndOrientation(obstacle.body_id)[0])
+    pts = np.array(positions)
+    travelled = np.linalg.norm(pts[:, :2].max(axis=0) - pts[:, :2].min(axis=0))
+    assert travelled > 0.4  # crossed the 0.6 m chord (minus the parked bookends)
+    assert np.allclose(pts[-1], MovingObstacle.PARK_XYZ, atol=1e-3)
+
+
+def test_levels() -> None:
+    assert DisturbanceConfig.level("none").wind is None
+    assert DisturbanceConfig.level("stress").wind.speed_range_m_s == (7.0, 10.0)  # type: ignore[union-attr]
+    with pytest.raises(ValueError, match="unknown disturbance level"):
+        DisturbanceConfig.level("hurricane")
+    with pytest.raises(ValueError, match="speed_range"):
+        WindConfig(speed_range_m_s=(5.0, 1.0))
