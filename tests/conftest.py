@@ -9,9 +9,9 @@ import pytest
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from tdhl.sim.robot import Robot  # noqa: E402
-from tdhl.sim.scenes import build_table  # noqa: E402
-from tdhl.sim.world import World  # noqa: E402
+from tdhl.sim.robot import Robot
+from tdhl.sim.scenes import build_table
+from tdhl.sim.world import World
 
 
 @pytest.fixture

@@ -9,8 +9,13 @@ from pathlib import Path
 
 
 def _tdhl(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "tdhl.cli", *args], capture_output=True,
-                          text=True, timeout=600, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "tdhl.cli", *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
 
 
 def test_bench_prints_one_json_object() -> None:
@@ -32,8 +37,18 @@ def test_demo_on_a_user_catalog(tmp_path: Path) -> None:
         "    size: [0.04, 0.04, 0.04]\n    tags: [my_set]\n"
     )
     out = tmp_path / "summary.json"
-    proc = _tdhl("demo", "--objects", str(catalog), "--object-set", "my_set", "--workers", "1",
-                 "--json", "--out", str(out))
+    proc = _tdhl(
+        "demo",
+        "--objects",
+        str(catalog),
+        "--object-set",
+        "my_set",
+        "--workers",
+        "1",
+        "--json",
+        "--out",
+        str(out),
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
     assert summary["trials"] == 1 and summary["episodes"][0]["object_name"] == "oak_block"

@@ -63,8 +63,9 @@ def test_lael_reaches_targets_within_1mm(
     robot_world: tuple[World, Robot], feedforward: bool, compensation: bool
 ) -> None:
     _, robot = robot_world
-    ctrl = CartesianController(robot, LaelConfig(feedforward=feedforward,
-                                                 compensation=compensation))
+    ctrl = CartesianController(
+        robot, LaelConfig(feedforward=feedforward, compensation=compensation)
+    )
     for xyz, yaw in (([0.5, -0.1, 0.1], 0.3), ([0.4, 0.2, 0.25], -1.0), ([0.65, 0.0, 0.05], 1.2)):
         target = top_down_pose(np.array(xyz), yaw)
         ctrl.move_to(target)

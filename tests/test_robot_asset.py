@@ -14,23 +14,37 @@ from tdhl.sim.assets import robot_urdf
 from tdhl.sim.robot import Robot
 from tdhl.sim.world import World
 
-ARM_LINKS = ["shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link",
-             "wrist_3_link", "tool0"]
+ARM_LINKS = [
+    "shoulder_link",
+    "upper_arm_link",
+    "forearm_link",
+    "wrist_1_link",
+    "wrist_2_link",
+    "wrist_3_link",
+    "tool0",
+]
 
 
 @pytest.fixture
 def bare_robot() -> tuple[int, int]:
     cid = pybullet.connect(pybullet.DIRECT)
-    body = pybullet.loadURDF(str(robot_urdf()), useFixedBase=True,
-                             flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
+    body = pybullet.loadURDF(
+        str(robot_urdf()),
+        useFixedBase=True,
+        flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=cid,
+    )
     yield cid, body
     pybullet.disconnect(cid)
 
 
 def _joints(cid: int, body: int) -> dict[str, tuple[object, ...]]:
-    return {pybullet.getJointInfo(body, j, physicsClientId=cid)[1].decode():
-            pybullet.getJointInfo(body, j, physicsClientId=cid)
-            for j in range(pybullet.getNumJoints(body, physicsClientId=cid))}
+    return {
+        pybullet.getJointInfo(body, j, physicsClientId=cid)[1].decode(): pybullet.getJointInfo(
+            body, j, physicsClientId=cid
+        )
+        for j in range(pybullet.getNumJoints(body, physicsClientId=cid))
+    }
 
 
 def test_shipped_urdf_is_the_generator_output() -> None:
@@ -73,8 +87,9 @@ def test_fk_matches_dh_within_1mm(bare_robot: tuple[int, int]) -> None:
         q = rng.uniform(-math.pi, math.pi, 6)
         for j, a in zip(arm, q, strict=True):
             pybullet.resetJointState(body, j, a, physicsClientId=cid)
-        state = pybullet.getLinkState(body, tool0, computeForwardKinematics=True,
-                                      physicsClientId=cid)
+        state = pybullet.getLinkState(
+            body, tool0, computeForwardKinematics=True, physicsClientId=cid
+        )
         rot = np.array(pybullet.getMatrixFromQuaternion(state[5])).reshape(3, 3)
         dh = fk_flange(q)
         worst_pos = max(worst_pos, float(np.linalg.norm(dh[:3, 3] - np.array(state[4]))))

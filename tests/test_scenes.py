@@ -12,8 +12,8 @@ from tdhl.sim.bodies import BodyBuilder
 from tdhl.sim.catalog import load_catalog
 from tdhl.sim.scenes import (
     PEG_HOLE_CLEARANCE_M,
-    PegHoleFixture,
     TABLE_TOP_Z_M,
+    PegHoleFixture,
     VibratingPlatform,
     build_peg_hole,
     build_slope,
@@ -42,8 +42,9 @@ def test_every_catalog_object_rests_without_nan_or_drift(world: World) -> None:
         drift = float(np.linalg.norm(np.array(pos) - start[obj.name]))
         assert drift < 1e-3, f"{obj.name} drifted {drift * 1000:.2f} mm"
         # Mass in the simulator = density × volume (per part, summed).
-        sim_mass = sum(c.getDynamicsInfo(obj.body_id, link)[0]
-                       for link in range(-1, len(obj.spec.parts) - 1))
+        sim_mass = sum(
+            c.getDynamicsInfo(obj.body_id, link)[0] for link in range(-1, len(obj.spec.parts) - 1)
+        )
         assert sim_mass == pytest.approx(obj.spec.mass_kg(), rel=0.01), obj.name
 
 
@@ -114,8 +115,9 @@ def test_vibrating_platform_follows_its_sinusoid(world: World, axis: tuple[float
         platform.set_vibration(-1.0, amp)
 
 
-def _lower_peg(world: World, spec_name: str, hole_xy: tuple[float, float], offset_m: float,
-               top_z: float) -> float:
+def _lower_peg(
+    world: World, spec_name: str, hole_xy: tuple[float, float], offset_m: float, top_z: float
+) -> float:
     """Lower a peg straight down as a stiff robot would (pose held by a 500 N constraint), stop
     once it lags the command by 1 mm (blocked), and return its insertion depth."""
     c = world.client
@@ -124,8 +126,9 @@ def _lower_peg(world: World, spec_name: str, hole_xy: tuple[float, float], offse
     height = spec.parts[0].size[-1]
     start = (hole_xy[0] + offset_m, hole_xy[1], top_z + height / 2 + 0.002)
     obj = builder.spawn(spec, start, name=f"{spec_name}_{hole_xy[1]:+.2f}")
-    cons = c.createConstraint(obj.body_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0],
-                              [0, 0, 0], list(start))
+    cons = c.createConstraint(
+        obj.body_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], list(start)
+    )
     z = start[2]
     for _ in range(800):
         actual = c.getBasePositionAndOrientation(obj.body_id)[0][2]
@@ -190,4 +193,5 @@ def test_target_zone_has_no_collision(world: World) -> None:
     world.step(200)
     assert not world.client.getContactPoints(bodyA=zone.body_id)
     assert world.client.getBasePositionAndOrientation(obj.body_id)[0][2] == pytest.approx(
-        0.02, abs=5e-4)
+        0.02, abs=5e-4
+    )

@@ -24,8 +24,9 @@ def test_config_validation() -> None:
 
 @pytest.mark.slow
 def test_scripted_grasp_place_succeeds_on_90_percent_of_train_objects() -> None:
-    summary = run_scripted_grid(object_set="train", seeds=[0, 1, 2],
-                                workers=min(2, os.cpu_count() or 1))
+    summary = run_scripted_grid(
+        object_set="train", seeds=[0, 1, 2], workers=min(2, os.cpu_count() or 1)
+    )
     assert summary["trials"] == 90
     assert set(summary["per_class"]) == {"metal", "plastic", "rubber"}
     assert summary["success_rate"] >= 0.9, summary["failures"]

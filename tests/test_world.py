@@ -34,7 +34,7 @@ def test_bodies_by_name(world: World) -> None:
     assert world.body("table") == table
     with pytest.raises(ValueError, match="already exists"):
         world.add_body("table", table)
-    with pytest.raises(KeyError, match="no body named 'tabel'.*table"):
+    with pytest.raises(KeyError, match=r"no body named 'tabel'.*table"):
         world.body("tabel")
 
 

@@ -68,7 +68,7 @@ def flange_to_tcp() -> Array:
 
 
 _TCP = flange_to_tcp()
-_TCP_INV = np.linalg.inv(_TCP)
+_TCP_INV: Array = np.asarray(np.linalg.inv(_TCP), dtype=np.float64)
 
 
 def fk_tcp(q: Array) -> Array:
@@ -198,11 +198,12 @@ def pose_from_xyz_rpy(xyz: Array, rpy: Array) -> Array:
     return t
 
 
-def top_down_pose(xyz: Array, yaw_rad: float) -> Array:
+def top_down_pose(xyz: Array | list[float], yaw_rad: float) -> Array:
     """TCP pose pointing straight down (tool z = −world z) with the fingers' closing axis at yaw."""
     return pose_from_xyz_rpy(np.asarray(xyz, dtype=float), np.array([math.pi, 0.0, yaw_rad]))
 
 
 def flange_inv() -> Array:
     """Constant transform TCP → flange."""
-    return _TCP_INV.copy()
+    out: Array = np.array(_TCP_INV, dtype=np.float64)
+    return out

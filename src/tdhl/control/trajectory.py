@@ -25,7 +25,8 @@ def _axis_angle_matrix(rotvec: Array) -> Array:
         return np.eye(3)
     k = rotvec / angle
     kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * (kx @ kx)
+    out: Array = np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * (kx @ kx)
+    return out
 
 
 @dataclass(frozen=True)

@@ -49,12 +49,15 @@ def _median_us(fn: Callable[[], Any], n: int) -> float:
 def _matrix_to_quat(rot: np.ndarray) -> list[float]:
     """xyzw quaternion of a rotation matrix (Shepperd's method, w-first branch is enough here)."""
     w = math.sqrt(max(0.0, 1.0 + rot[0, 0] + rot[1, 1] + rot[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + rot[0, 0] - rot[1, 1] - rot[2, 2])) / 2,
-                      rot[2, 1] - rot[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - rot[0, 0] + rot[1, 1] - rot[2, 2])) / 2,
-                      rot[0, 2] - rot[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - rot[0, 0] - rot[1, 1] + rot[2, 2])) / 2,
-                      rot[1, 0] - rot[0, 1])
+    x = math.copysign(
+        math.sqrt(max(0.0, 1.0 + rot[0, 0] - rot[1, 1] - rot[2, 2])) / 2, rot[2, 1] - rot[1, 2]
+    )
+    y = math.copysign(
+        math.sqrt(max(0.0, 1.0 - rot[0, 0] + rot[1, 1] - rot[2, 2])) / 2, rot[0, 2] - rot[2, 0]
+    )
+    z = math.copysign(
+        math.sqrt(max(0.0, 1.0 - rot[0, 0] - rot[1, 1] + rot[2, 2])) / 2, rot[1, 0] - rot[0, 1]
+    )
     return [x, y, z, w]
 
 
@@ -108,8 +111,12 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
 
     def pybullet_ik() -> Any:
         return c.calculateInverseKinematics(
-            robot.id, robot.tcp_link, world_target[:3, 3].tolist(), quat,
-            maxNumIterations=100, residualThreshold=1e-6,
+            robot.id,
+            robot.tcp_link,
+            world_target[:3, 3].tolist(),
+            quat,
+            maxNumIterations=100,
+            residualThreshold=1e-6,
         )
 
     ik_pb = _median_us(pybullet_ik, 200)

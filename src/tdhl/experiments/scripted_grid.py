@@ -27,7 +27,8 @@ def _init_worker(catalog_path: str | None) -> None:
 def _run_one(job: tuple[str, int]) -> dict[str, object]:
     name, seed = job
     assert _CELL is not None
-    return _CELL.run_episode(_CELL.catalog.get(name), seed).as_dict()
+    result: dict[str, object] = _CELL.run_episode(_CELL.catalog.get(name), seed).as_dict()
+    return result
 
 
 def wilson_ci95(successes: int, trials: int) -> tuple[float, float]:
@@ -95,7 +96,7 @@ def summarise(episodes: list[dict[str, object]], object_set: str) -> dict[str, A
             }
             for cls, v in sorted(by_class.items())
         },
-        "mean_time_s": sum(float(ep["time_s"]) for ep in episodes) / n if n else 0.0,  # type: ignore[arg-type]
+        "mean_time_s": sum(float(str(ep["time_s"])) for ep in episodes) / n if n else 0.0,
         "failures": [
             {"object": ep["object_name"], "seed": ep["seed"], "reason": ep["reason"]}
             for ep in episodes

@@ -82,7 +82,8 @@ def part_vertices(part: PartSpec) -> Array | None:
         assert part.mesh is not None
         verts = np.asarray(read_obj_vertices(part.mesh), dtype=float) * np.asarray(part.size)
         hull = ConvexHull(verts)
-        return verts - _hull_centroid(verts, hull)
+        centred: Array = verts - _hull_centroid(verts, hull)
+        return centred
     return None
 
 
@@ -230,7 +231,13 @@ class BodyBuilder:
             )
         name = name or spec.name
         self.world.add_body(name, body)
-        lo, hi = object_extents(spec, tuple(orientation))  # type: ignore[arg-type]
+        quat = (
+            float(orientation[0]),
+            float(orientation[1]),
+            float(orientation[2]),
+            float(orientation[3]),
+        )
+        lo, hi = object_extents(spec, quat)
         shift = rot @ base_off
         return SpawnedObject(
             name=name,
@@ -238,7 +245,7 @@ class BodyBuilder:
             spec=spec,
             box_lo_m=lo - shift,
             box_hi_m=hi - shift,
-            rest_quat=tuple(orientation),  # type: ignore[arg-type]
+            rest_quat=quat,
         )
 
     def spawn_resting(

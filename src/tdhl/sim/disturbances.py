@@ -42,11 +42,11 @@ class WindConfig:
     def __post_init__(self) -> None:
         lo, hi = self.speed_range_m_s
         if not (0.0 <= lo <= hi) or not math.isfinite(hi):
-            raise ValueError(f"WindConfig.speed_range_m_s must satisfy 0 <= lo <= hi, got "
-                             f"{self.speed_range_m_s}")
+            raise ValueError(
+                f"WindConfig.speed_range_m_s must satisfy 0 <= lo <= hi, got {self.speed_range_m_s}"
+            )
         if self.gust_sigma_m_s < 0 or self.gust_time_constant_s <= 0:
-            raise ValueError("WindConfig.gust_sigma_m_s must be >= 0 and "
-                             "gust_time_constant_s > 0")
+            raise ValueError("WindConfig.gust_sigma_m_s must be >= 0 and gust_time_constant_s > 0")
 
 
 DEFAULT_WIND = WindConfig()
@@ -56,8 +56,13 @@ STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0))
 class Wind:
     """Applies gusting wind drag to registered bodies before every physics step."""
 
-    def __init__(self, world: World, rng: np.random.Generator, config: WindConfig = DEFAULT_WIND,
-                 name: str = "wind") -> None:
+    def __init__(
+        self,
+        world: World,
+        rng: np.random.Generator,
+        config: WindConfig = DEFAULT_WIND,
+        name: str = "wind",
+    ) -> None:
         self.world = world
         self.rng = rng
         self.config = config
@@ -122,8 +127,8 @@ class Wind:
         self.speed_m_s += noise * float(self.rng.standard_normal())
         lo, hi = cfg.speed_range_m_s
         self.speed_m_s = min(hi, max(lo, self.speed_m_s))
-        self.direction_rad += cfg.direction_drift_rad_s * math.sqrt(dt_s) * float(
-            self.rng.standard_normal()
+        self.direction_rad += (
+            cfg.direction_drift_rad_s * math.sqrt(dt_s) * float(self.rng.standard_normal())
         )
 
     def _apply(self, world: World) -> None:
@@ -153,21 +158,33 @@ class MovingObstacle:
 
     PARK_XYZ = (0.3, 0.9, 0.5)
 
-    def __init__(self, world: World, rng: np.random.Generator,
-                 config: ObstacleConfig | None = None, name: str = "obstacle") -> None:
+    def __init__(
+        self,
+        world: World,
+        rng: np.random.Generator,
+        config: ObstacleConfig | None = None,
+        name: str = "obstacle",
+    ) -> None:
         self.world = world
         self.rng = rng
         self.config = config or ObstacleConfig()
         c = world.client
         half = [s / 2 for s in self.config.size_m]
         col = c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half)
-        vis = c.createVisualShape(pybullet.GEOM_BOX, halfExtents=half,
-                                  rgbaColor=(0.9, 0.2, 0.2, 1.0))
+        vis = c.createVisualShape(
+            pybullet.GEOM_BOX, halfExtents=half, rgbaColor=(0.9, 0.2, 0.2, 1.0)
+        )
         self.body_id = c.createMultiBody(1.0, col, vis, basePosition=self.PARK_XYZ)
         world.add_body(name, self.body_id)
         c.changeDynamics(self.body_id, -1, lateralFriction=0.3)
         self._constraint = c.createConstraint(
-            self.body_id, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
+            self.body_id,
+            -1,
+            -1,
+            -1,
+            pybullet.JOINT_FIXED,
+            [0, 0, 0],
+            [0, 0, 0],
             list(self.PARK_XYZ),
         )
         c.changeConstraint(self._constraint, maxForce=self.config.max_push_force_n)
@@ -182,8 +199,7 @@ class MovingObstacle:
         cfg = self.config
         c = self.world.client
         c.resetBasePositionAndOrientation(self.body_id, self.PARK_XYZ, (0, 0, 0, 1))
-        c.changeConstraint(self._constraint, list(self.PARK_XYZ),
-                           maxForce=cfg.max_push_force_n)
+        c.changeConstraint(self._constraint, list(self.PARK_XYZ), maxForce=cfg.max_push_force_n)
         ang = float(self.rng.uniform(-math.pi, math.pi))
         offset = float(self.rng.uniform(-0.5, 0.5)) * cfg.workspace_radius_m
         centre = np.asarray(cfg.workspace_centre_xy)
@@ -215,8 +231,11 @@ class MovingObstacle:
         c = world.client
         if pos is None:
             if world.time_s > self.start_s + self._duration_s:
-                c.changeConstraint(self._constraint, list(self.PARK_XYZ),
-                                   maxForce=self.config.max_push_force_n * 10)
+                c.changeConstraint(
+                    self._constraint,
+                    list(self.PARK_XYZ),
+                    maxForce=self.config.max_push_force_n * 10,
+                )
                 c.resetBasePositionAndOrientation(self.body_id, self.PARK_XYZ, (0, 0, 0, 1))
                 self.stop()
             return

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -309,4 +310,5 @@ class Robot:
 
     def pad_normal_force_n(self, pad: int, other_body: int | None = None) -> float:
         """Sum of contact normal forces on a pad (N), from PyBullet."""
-        return float(sum(float(cp[9]) for cp in self.pad_contacts(pad, other_body)))  # type: ignore[arg-type]
+        contacts: list[Any] = self.pad_contacts(pad, other_body)
+        return float(sum(float(cp[9]) for cp in contacts))

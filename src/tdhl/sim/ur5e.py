@@ -126,7 +126,8 @@ def _cyl_inertia(
 def com_in_urdf_frame(link: int) -> NDArray[np.float64]:
     """Centre of mass of arm link ``link`` (0 = shoulder) in its URDF link frame (m)."""
     com = np.asarray(LINK_COM_DH[link], dtype=float)
-    return np.array([DH_A[link], 0.0, 0.0]) + _rot_x(DH_ALPHA[link]) @ com
+    out: NDArray[np.float64] = np.array([DH_A[link], 0.0, 0.0]) + _rot_x(DH_ALPHA[link]) @ com
+    return out
 
 
 # Outer shape per arm link (URDF link frame), used for collision, visuals and inertia.
