@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.sim.estimate import PoseEstimate
-from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M
+from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M, PALM_TO_TCP_M
 
 Array = NDArray[np.float64]
 TickCallback = Callable[[], None]
@@ -32,8 +32,10 @@ TickCallback = Callable[[], None]
 class ScriptedConfig:
     """Parameters of the scripted grasp-and-place."""
 
-    grip_force_n: float = 60.0
-    """Grip force (N): holds 1 kg at μ 0.1 with margin 1.2 when the pads seat fully."""
+    grip_force_n: float = 40.0
+    """Grip force (N). Holds every train object with margin ≥ 3 (heaviest load: 0.51 kg at
+    μ 0.25; most slippery: 0.26 kg at μ 0.12) and stays below the most fragile material's damage
+    force (glass, 60 N) including the ~20 % impact overshoot measured at contact."""
     approach_height_m: float = 0.12
     """Height of the pre-grasp pose above the object's top (m)."""
     lift_height_m: float = 0.15
@@ -44,6 +46,8 @@ class ScriptedConfig:
     """TCP speed near the table (m/s)."""
     pad_clearance_m: float = 0.004
     """Minimum gap between the pads' lower edge and the table (m)."""
+    palm_clearance_m: float = 0.008
+    """Minimum gap between the palm and the object's top at the grasp (m)."""
     place_drop_m: float = 0.003
     """Height of the object's bottom above the target surface at release (m)."""
     open_margin_m: float = 0.025
@@ -153,6 +157,8 @@ class ScriptedGraspPlace:
         bottom_z = float(centre[2]) - half_h
         top_z = float(centre[2]) + half_h
         grasp_z = max(float(centre[2]), table_z_m + PAD_SIZE_M / 2 + cfg.pad_clearance_m)
+        # Tall objects: grasp high enough that the palm stays above the object's top.
+        grasp_z = max(grasp_z, top_z - (PALM_TO_TCP_M - cfg.palm_clearance_m))
         opening = min(2 * FINGER_TRAVEL_M, width + cfg.open_margin_m)
 
         def phase(name: str) -> None:

@@ -86,6 +86,8 @@ PAD_THICKNESS_M = 0.004
 #: Distance from the flange (tool0) to the centre of the pads along tool z: the TCP.
 TCP_OFFSET_M = 0.150
 _PALM_Z_M = 0.090  # flange → bottom of the gripper body
+#: Distance from the palm (bottom of the gripper body) down to the TCP along tool z.
+PALM_TO_TCP_M = TCP_OFFSET_M - _PALM_Z_M
 FINGER_MASS_KG = 0.08
 PAD_MASS_KG = 0.010
 
