@@ -50,8 +50,6 @@ class ScriptedConfig:
     """Minimum gap between the palm and the object's top at the grasp (m)."""
     place_drop_m: float = 0.003
     """Height of the object's bottom above the target surface at release (m)."""
-    open_margin_m: float = 0.025
-    """Pre-grasp opening beyond the object's width (m)."""
     close_timeout_s: float = 1.5
     """Longest wait for the fingers to stall on the object (s)."""
 
@@ -62,7 +60,6 @@ class ScriptedConfig:
             "lift_height_m",
             "transport_speed_m_s",
             "fine_speed_m_s",
-            "open_margin_m",
             "close_timeout_s",
         ):
             if not getattr(self, name) > 0:
@@ -159,19 +156,20 @@ class ScriptedGraspPlace:
         grasp_z = max(float(centre[2]), table_z_m + PAD_SIZE_M / 2 + cfg.pad_clearance_m)
         # Tall objects: grasp high enough that the palm stays above the object's top.
         grasp_z = max(grasp_z, top_z - (PALM_TO_TCP_M - cfg.palm_clearance_m))
-        opening = min(2 * FINGER_TRAVEL_M, width + cfg.open_margin_m)
 
         def phase(name: str) -> None:
             res.phase_reached = name
             res.phase_times_s[name] = self.robot.world.time_s
 
         phase("approach")
+        if width > 2 * FINGER_TRAVEL_M - 0.005:
+            res.aborted = f"object {width * 1000:.0f} mm wide does not fit the gripper"
+            return res
         self.robot.release()
         above = top_down_pose([centre[0], centre[1], top_z + cfg.approach_height_m], yaw)
         if not self._move(above, cfg.transport_speed_m_s):
             res.aborted = "approach not reached"
             return res
-        del opening  # the 2F-85 opens fully; kept for a width-aware gripper
         phase("descend")
         if not self._move(top_down_pose([centre[0], centre[1], grasp_z], yaw), cfg.fine_speed_m_s):
             res.aborted = "grasp pose not reached"
