@@ -73,7 +73,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     builder.spawn_resting(spec, (0.5, 0.0), 0.3, TABLE_TOP_Z_M)
     controller = CartesianController(robot)
     controller.step()  # real commands in place (velocity servos, gravity feed-forward)
-    ff = robot._ff_torque.copy()
+    ff = robot.inverse_dynamics(*robot.joint_state()[:2], np.zeros(6))
     cid = world.client.client_id
     raw_step = pybullet.stepSimulation
 
@@ -85,7 +85,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         world.step(n)
 
     def set_ff(on: bool) -> None:
-        robot._ff_torque = ff.copy() if on else np.zeros(6)
+        robot.command_joint_velocities(np.zeros(6), ff if on else None)
 
     bare_rates: list[float] = []
     world_rates: list[float] = []

@@ -131,7 +131,7 @@ class Robot:
             [0, 0, 0],
         )
         c.changeConstraint(self._finger_gear, gearRatio=-1, maxForce=2000, erp=0.2)
-        world.add_hook("robot_feedforward", self._apply_feedforward)
+        self._ff_hooked = False
         self.reset()
 
     # -- reset ---------------------------------------------------------------------------------
@@ -144,7 +144,6 @@ class Robot:
         half = float(np.clip(opening_m / 2, 0.0, FINGER_TRAVEL_M))
         for j in self.finger_joints:
             c.resetJointState(self.id, j, half, 0.0)
-        self._ff_torque[:] = 0.0
         self.command_joint_velocities(np.zeros(6))
         self._grip_closing = False
         self._send_gripper(opening=True, force_n=GRIP_FORCE_MAX_N, speed_m_s=GRIP_SPEED_MAX_M_S)
@@ -215,6 +214,13 @@ class Robot:
                 raise ValueError(f"feed-forward torque must be 6 finite values, got {ff!r}")
             ff = np.clip(ff, -0.8 * self._torque_limit, 0.8 * self._torque_limit)
         self._ff_torque = ff
+        # The per-physics-step hook exists only while there is a torque to apply.
+        if ff.any() != self._ff_hooked:
+            if self._ff_hooked:
+                self.world.remove_hook("robot_feedforward")
+            else:
+                self.world.add_hook("robot_feedforward", self._apply_feedforward)
+            self._ff_hooked = not self._ff_hooked
         self._c.setJointMotorControlArray(
             self.id,
             self.arm_joints,
@@ -225,11 +231,9 @@ class Robot:
         )
 
     def _apply_feedforward(self, world: World) -> None:
-        ff = self._ff_torque
-        if ff.any():
-            self._c.setJointMotorControlArray(
-                self.id, self.arm_joints, pybullet.TORQUE_CONTROL, forces=ff.tolist()
-            )
+        self._c.setJointMotorControlArray(
+            self.id, self.arm_joints, pybullet.TORQUE_CONTROL, forces=self._ff_torque.tolist()
+        )
 
     def inverse_dynamics(self, q: Array, qd: Array, qdd: Array) -> Array:
         """Joint torques τ = M(q)q̈ + C(q,q̇)q̇ + G(q) (eq. 5) of the arm, N·m.
