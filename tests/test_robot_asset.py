@@ -14,15 +14,7 @@ from tdhl.sim.assets import robot_urdf
 from tdhl.sim.robot import Robot
 from tdhl.sim.world import World
 
-ARM_LINKS = [
-    "shoulder_link",
-    "upper_arm_link",
-    "forearm_link",
-    "wrist_1_link",
-    "wrist_2_link",
-    "wrist_3_link",
-    "tool0",
-]
+ARM_LINKS = list(ur5e.ARM_LINKS[1:])  # base_link is the body, not a joint child
 
 
 @pytest.fixture
