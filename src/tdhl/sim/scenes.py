@@ -297,19 +297,18 @@ def build_peg_hole(
         visualFrameOrientations=orientations,
         rgbaColors=[(0.5, 0.5, 0.55, 1.0)] * len(shapes),
     )
-    # Bottom plate closes the hole below the insertion depth.
     z_centre = TABLE_TOP_Z_M + half_depth + 0.005
     body = c.createMultiBody(0.0, col, vis, basePosition=(hole_xy[0], hole_xy[1], z_centre))
     c.changeDynamics(body, -1, lateralFriction=0.3, restitution=0.0)
     world.add_body(name or f"hole_{shape}", body)
-    floor = _static_box(
+    # Bottom plate closes the hole below the insertion depth.
+    _static_box(
         world,
         f"{name or f'hole_{shape}'}_floor",
         (0.05, 0.05, 0.0025),
         (hole_xy[0], hole_xy[1], TABLE_TOP_Z_M + 0.0025),
         rgba=(0.4, 0.4, 0.45, 1.0),
     )
-    del floor
     return PegHoleFixture(
         body_id=body,
         shape=shape,
