@@ -12,14 +12,13 @@ stall → lift → transport → lower onto the target → release → retreat. 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tdhl.control.kinematics import top_down_pose
+from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M, PALM_TO_TCP_M
@@ -76,21 +75,6 @@ class ScriptResult:
     held_width_m: float = 0.0
     aborted: str | None = None
     phase_times_s: dict[str, float] = field(default_factory=dict)
-
-
-def grasp_axis_yaw(estimate: PoseEstimate) -> tuple[float, float]:
-    """(yaw of the closing axis, object width across it) from the estimate.
-
-    Close across the narrower horizontal extent, except for prisms, whose only parallel faces
-    are the triangular ends (closing on the slanted faces squeezes the object out).
-    """
-    ex, ey = float(estimate.extents_m[0]), float(estimate.extents_m[1])
-    along_y = estimate.geometry == "prism" or ey < ex
-    yaw = estimate.yaw_rad + (math.pi / 2 if along_y else 0.0)
-    width = ey if along_y else ex
-    # The gripper is symmetric: fold to (−π/2, π/2] to keep the wrist near home.
-    yaw = math.remainder(yaw, math.pi)
-    return yaw, width
 
 
 class ScriptedGraspPlace:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.ur5e import DH_A, DH_ALPHA, DH_D, JOINT_POSITION_LIMIT_RAD, TCP_OFFSET_M
 
 Array = NDArray[np.float64]
@@ -290,3 +291,18 @@ def flange_inv() -> Array:
     """Constant transform TCP → flange."""
     out: Array = np.array(_TCP_INV, dtype=np.float64)
     return out
+
+
+def grasp_axis_yaw(estimate: PoseEstimate) -> tuple[float, float]:
+    """(yaw of the closing axis, object width across it) from the estimate.
+
+    Close across the narrower horizontal extent, except for prisms, whose only parallel faces
+    are the triangular ends (closing on the slanted faces squeezes the object out).
+    """
+    ex, ey = float(estimate.extents_m[0]), float(estimate.extents_m[1])
+    along_y = estimate.geometry == "prism" or ey < ex
+    yaw = estimate.yaw_rad + (math.pi / 2 if along_y else 0.0)
+    width = ey if along_y else ex
+    # The gripper is symmetric: fold to (−π/2, π/2] to keep the wrist near home.
+    yaw = math.remainder(yaw, math.pi)
+    return yaw, width

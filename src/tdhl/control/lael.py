@@ -77,6 +77,7 @@ class CartesianController:
         self._segment: CartesianSegment | None = None
         self._t_seg = 0.0
         self._target_world = self.robot.tcp_pose_world()
+        self._servo_twist = np.zeros(6)
         self.last_tracking_error_m = 0.0
         self.last_ik_error_m = 0.0
 
@@ -104,7 +105,21 @@ class CartesianController:
         )
         self._t_seg = 0.0
         self._target_world = goal.copy()
+        self._servo_twist = np.zeros(6)
         return self._segment.duration_s
+
+    def servo(self, pose_world: Array, twist_world: Array) -> None:
+        """Track ``pose_world`` with the feed-forward ``twist_world`` (m/s, rad/s) from the next
+        tick on, replacing any segment: the flat agents' low-level velocity control."""
+        goal = np.asarray(pose_world, dtype=float)
+        twist = np.asarray(twist_world, dtype=float)
+        if goal.shape != (4, 4) or twist.shape != (6,):
+            raise ValueError("servo needs a 4x4 pose and a 6-vector twist")
+        if not (np.all(np.isfinite(goal)) and np.all(np.isfinite(twist))):
+            raise ValueError("servo pose and twist must be finite")
+        self._segment = None
+        self._target_world = goal.copy()
+        self._servo_twist = twist.copy()
 
     @property
     def segment_done(self) -> bool:
@@ -120,7 +135,7 @@ class CartesianController:
         robot = self.robot
         q, qd, _ = robot.joint_state()
         if self._segment is None:
-            pose_w, twist_w = self._target_world, np.zeros(6)
+            pose_w, twist_w = self._target_world, self._servo_twist
         else:
             self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
             pose_w, twist_w = self._segment.sample(self._t_seg)

@@ -256,7 +256,7 @@ class Robot:
 
     # -- gripper -------------------------------------------------------------------------------
     def grip(self, force_n: float, speed_m_s: float = 0.05) -> None:
-        """Close with at most ``force_n`` (20–235 N) at ``speed_m_s`` (0.02–0.15 m/s)."""
+        """Close with at most ``force_n`` (3–235 N) at ``speed_m_s`` (0.02–0.15 m/s)."""
         self._send_gripper(opening=False, force_n=force_n, speed_m_s=speed_m_s)
 
     def release(self, speed_m_s: float = GRIP_SPEED_MAX_M_S) -> None:

@@ -16,20 +16,39 @@ high-level options themselves.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
+from tdhl.sim.estimate import PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table, build_target_zone, move_target_zone
+from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M, PALM_TO_TCP_M
 from tdhl.sim.world import World
+from tdhl.tasks.base import (
+    Motions,
+    OptionAbort,
+    OptionOutcome,
+    OptionSpec,
+    Task,
+    TaskCell,
+    TaskError,
+    TaskSettings,
+    Unstable,
+    clamp_to_workspace,
+    top_down,
+)
 from tdhl.tasks.metrics import EpisodeMetrics, MetricsRecorder
+from tdhl.tasks.reward import GRASP_WEIGHTS, RewardWeights
 
 Array = NDArray[np.float64]
 
@@ -272,3 +291,579 @@ class GroundTruthMonitor:
                 success=success, reason=reason, error_m=err, tolerance_m=cfg.success_radius_m
             ),
         )
+
+
+# ============================================================================ the option-level task
+
+GRASP_LEVELS_N: dict[str, tuple[float, float]] = {
+    "light": (5.0, 7.5),
+    "medium": (25.0, 37.5),
+    "firm": (60.0, 90.0),
+}
+"""Grip-force level → (start force, slip-loop cap) in N. The slip loop (eq. 7) is always on and
+may raise the grip up to the cap; the level is the high-level choice."""
+
+FRAGILE_FORCE_RANGE_N = (12.0, 20.0)
+"""Damage force of a thin-walled variant (N), drawn per episode."""
+FRAGILE_STIFFNESS_SCALE = 0.3
+"""Thin walls are compliant: the contact stiffness the pressure arrays feel is scaled by this."""
+FRAGILE_PROBABILITY = 0.5
+"""Chance that a non-metal object is a thin-walled variant (metals never are)."""
+
+GEOMETRY_CLASSES = (
+    "box",
+    "cylinder",
+    "sphere",
+    "capsule",
+    "cone",
+    "prism",
+    "irregular",
+    "compound",
+)
+
+
+@dataclass(frozen=True)
+class HiddenCondition:
+    """What vision cannot see about this episode's object (the task's randomisation)."""
+
+    fragile: bool
+    max_force_n: float
+    """The damage force of this instance (N)."""
+
+
+def _variant(spec: ObjectSpec, fragile: bool, max_force_n: float) -> ObjectSpec:
+    """``spec`` as a thin-walled variant: lower damage force, compliant contact."""
+    if not fragile:
+        return spec
+    parts = tuple(
+        dataclasses.replace(
+            p,
+            material=dataclasses.replace(
+                p.material,
+                max_force_n=max_force_n,
+                stiffness=p.material.stiffness * FRAGILE_STIFFNESS_SCALE,
+            ),
+        )
+        for p in spec.parts
+    )
+    return dataclasses.replace(spec, parts=parts)
+
+
+GRASP_OPTIONS: tuple[OptionSpec, ...] = (
+    OptionSpec(
+        "probe_squeeze",
+        ("pick",),
+        "touch: descend, squeeze with 3 N for 0.3 s, open, back up (pressure, temperature)",
+    ),
+    OptionSpec(
+        "probe_stroke",
+        ("pick",),
+        "stroke: squeeze with 3 N and draw the pads 1 cm up the object, then open (texture, "
+        "friction, weight)",
+    ),
+    *(
+        OptionSpec(
+            f"grasp_{style}_{level}",
+            ("pick",),
+            f"{style} grasp ({'near the top' if style == 'pinch' else 'at mid height'}) with "
+            f"{GRASP_LEVELS_N[level][0]:g} N, slip loop up to {GRASP_LEVELS_N[level][1]:g} N, "
+            "lift 15 cm",
+        )
+        for style in ("pinch", "power")
+        for level in ("light", "medium", "firm")
+    ),
+    OptionSpec("transport", ("held",), "carry to the target at 0.25 m/s, lower, release, retreat"),
+    OptionSpec("transport_careful", ("held",), "as transport at 0.08 m/s (gentler accelerations)"),
+    OptionSpec("regrasp", ("held",), "set the object down where it is, open, back up"),
+)
+
+
+class GraspPlaceTask(Task):
+    """GraspPlace as an option-level / flat task (DESIGN §5); see the module docstring.
+
+    Phases: ``pick`` (the object is on the table: probe or grasp), ``held`` (lifted: transport
+    or set down). An episode ends on placement (judged), crush, drop, timeout or instability.
+    """
+
+    name = "grasp_place"
+    options = GRASP_OPTIONS
+    phases = ("pick", "held")
+    default_object_set = "train"
+    estimate_dim = 8 + 2 + len(GEOMETRY_CLASSES)
+    phase_defaults = {"pick": "grasp_power_medium", "held": "transport"}
+
+    APPROACH_HEIGHT_M = 0.10
+    LIFT_HEIGHT_M = 0.15
+    PAD_CLEARANCE_M = 0.004
+    PALM_CLEARANCE_M = 0.008
+    PLACE_DROP_M = 0.003
+    FAST_M_S = 0.25
+    FINE_M_S = 0.08
+    PROBE_FORCE_N = 3.0
+    SLIP_EVENT_TICKS = 10
+    DROP_HEIGHT_M = 0.02
+    LIFT_CLEARANCE_M = 0.05
+    SLIP_SPEED_M_S = 0.005
+
+    def __init__(
+        self, settings: TaskSettings | None = None, config: GraspPlaceConfig | None = None
+    ) -> None:
+        super().__init__(settings or TaskSettings())
+        self.config = config or GraspPlaceConfig(disturbance=self.settings.disturbance)
+        self._cell = TaskCell(self.settings, self.default_object_set)
+        self.builder = BodyBuilder(self._cell.world)
+        self.target = build_target_zone(self._cell.world, (0.5, 0.15))
+        self._cell.snapshot()
+        self._cell.listeners.append(self._on_tick)
+        self.metrics = MetricsRecorder(dt_s=self._cell.dt_s)
+        self._obj: SpawnedObject | None = None
+        self._phase = "pick"
+        self._done = False
+        self._info: dict[str, Any] = {}
+        self._seed = 0
+
+    # -- Task interface ------------------------------------------------------------------------
+    @property
+    def cell(self) -> TaskCell:
+        return self._cell
+
+    @property
+    def phase(self) -> str:
+        return self._phase
+
+    @property
+    def reward_weights(self) -> RewardWeights:
+        return GRASP_WEIGHTS
+
+    def reset(self, seed: int, spec: ObjectSpec | None = None) -> None:
+        cell = self._cell
+        rng = np.random.default_rng([seed, 0])
+        self._seed = seed
+        if self._obj is not None:
+            cell.suite.detach(self._obj.body_id)
+            cell.world.remove_body(self._obj.name)
+            self._obj = None
+        cell.restore()
+        if spec is None:
+            spec = cell.specs[int(rng.integers(len(cell.specs)))]
+        metal = spec.material.material_class == "metal"
+        fragile = (not metal) and bool(rng.random() < FRAGILE_PROBABILITY)
+        max_force = (
+            float(rng.uniform(*FRAGILE_FORCE_RANGE_N)) if fragile else spec.material.max_force_n
+        )
+        self.condition = HiddenCondition(fragile, max_force)
+        self.spec = _variant(spec, fragile, max_force)
+        cfg = self.config
+        xy = np.asarray(cfg.pick_centre_xy) + rng.uniform(
+            -cfg.pick_half_size_m, cfg.pick_half_size_m, 2
+        )
+        yaw = float(rng.uniform(-math.pi, math.pi))
+        obj = self.builder.spawn_resting(
+            self.spec, (float(xy[0]), float(xy[1])), yaw, TABLE_TOP_Z_M, name="object"
+        )
+        self._obj = obj
+        cell.suite.attach(obj.body_id, self.spec)
+        dist_m = float(rng.uniform(*cfg.target_distance_m))
+        ang = float(rng.uniform(math.radians(60), math.radians(120)))
+        target = xy + dist_m * np.array([math.cos(ang), math.sin(ang)])
+        target[0] = float(np.clip(target[0], 0.35, 0.70))
+        self.target = move_target_zone(
+            cell.world, self.target, (float(target[0]), float(target[1]))
+        )
+        self.target_xy = (float(target[0]), float(target[1]))
+        cell.world.step(cfg.settle_steps)
+        cell.start_clock()
+        if cell.wind is not None:
+            cell.wind.reset(np.random.default_rng([seed, 2]))
+            cell.wind.expose(obj.body_id)
+        if cell.obstacle is not None:
+            cell.obstacle.reset(cell.t0_s, np.random.default_rng([seed, 3]))
+        self.estimator = PoseEstimator(
+            cell.world, np.random.default_rng([seed, 1]), cell.estimator_config
+        )
+        self._estimate = self.estimator.estimate(obj)
+        self.metrics.reset()
+        self._phase = "pick"
+        self._done = False
+        self._info = {}
+        self._lifted = False
+        self._dropped = False
+        self._slip_ticks = 0
+        self._slip_event = False
+        self._progress = 0.0
+        self._probes = 0
+        self._grasp_z: float | None = None
+        self._yaw = 0.0
+        self._options_run = 0
+        self._flat_ticks = 0
+        self._start_dist = self._object_target_dist()
+
+    def privileged(self) -> dict[str, Any]:
+        assert self._obj is not None
+        c = self._cell.world.client
+        pos, quat = c.getBasePositionAndOrientation(self._obj.body_id)
+        mass = float(c.getDynamicsInfo(self._obj.body_id, -1)[0])
+        for link in range(c.getNumJoints(self._obj.body_id)):
+            mass += float(c.getDynamicsInfo(self._obj.body_id, link)[0])
+        return {
+            "object": self.spec.name,
+            "material_class": self.spec.material.material_class,
+            "friction": self.spec.material.friction,
+            "mass_kg": mass,
+            "max_force_n": self.condition.max_force_n,
+            "fragile": self.condition.fragile,
+            "position_m": np.asarray(pos),
+            "orientation_xyzw": np.asarray(quat),
+            "target_xy": self.target_xy,
+            "geometry": geometry_class(self._obj),
+        }
+
+    def estimate(self) -> NDArray[np.float32]:
+        est = self._estimate
+        geo = np.zeros(len(GEOMETRY_CLASSES))
+        if est.geometry in GEOMETRY_CLASSES:
+            geo[GEOMETRY_CLASSES.index(est.geometry)] = 1.0
+        out = np.concatenate([est.as_vector(), self.target_xy, geo])
+        return np.nan_to_num(out, nan=0.0).astype(np.float32)
+
+    def done(self) -> bool:
+        return self._done
+
+    def episode_info(self) -> dict[str, Any]:
+        return dict(self._info)
+
+    # -- per tick bookkeeping (ground truth) ---------------------------------------------------
+    def _bottom_z_m(self) -> float:
+        assert self._obj is not None
+        z = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)[0][2]
+        return float(z) + float(self._obj.box_lo_m[2])
+
+    def _object_target_dist(self) -> float:
+        assert self._obj is not None
+        pos, _ = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)
+        return float(math.hypot(pos[0] - self.target_xy[0], pos[1] - self.target_xy[1]))
+
+    def _on_tick(self) -> None:
+        cell = self._cell
+        frame = cell.frame
+        assert frame is not None and self._obj is not None
+        force = frame.truth.normal_force_n
+        touching = bool(np.all(force > 0.05))
+        bottom = self._bottom_z_m()
+        if bottom > TABLE_TOP_Z_M + self.LIFT_CLEARANCE_M and touching:
+            self._lifted = True
+        holding = cell.robot.gripper_closing
+        if (
+            self._lifted
+            and holding
+            and not touching
+            and bottom < TABLE_TOP_Z_M + self.DROP_HEIGHT_M
+        ):
+            self._dropped = True
+        transporting = self._phase == "held" and touching
+        slipping = False
+        if transporting:
+            slipping = bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
+        _, qd, tau = cell.robot.joint_state()
+        self.metrics.tick(
+            tau,
+            qd,
+            grip_force_n=float(np.mean(force)),
+            contact_force_n=float(np.max(force)),
+            transporting=transporting,
+            slipping=slipping,
+        )
+        # Tactile slip event (what the agent's side sees): δ above τ for a while.
+        if float(frame.slip) > cell.slip_loop.config.threshold_n:
+            self._slip_ticks += 1
+        else:
+            self._slip_ticks = 0
+
+    def _check(self) -> None:
+        cell = self._cell
+        if cell.peak_pad_force_n >= self.condition.max_force_n:
+            raise OptionAbort(
+                "failed",
+                f"crushed: {cell.peak_pad_force_n:.1f} N >= {self.condition.max_force_n:.1f} N",
+            )
+        if self._dropped:
+            raise OptionAbort("failed", "dropped")
+        if cell.timed_out:
+            raise OptionAbort("timeout", "timeout")
+        if cell.stats.ticks % 10 == 0:
+            assert self._obj is not None
+            try:
+                cell.check_stable((self._obj.body_id,))
+            except Unstable as exc:
+                raise OptionAbort("failed", f"unstable: {exc}") from None
+
+    # -- options -------------------------------------------------------------------------------
+    def _grasp_geometry(self, style: str) -> tuple[float, float, float, Array]:
+        """(yaw, width, grasp z, centre) for a grasp style from the current estimate."""
+        est = self._estimate
+        yaw, width = grasp_axis_yaw(est)
+        centre = est.position_m
+        half_h = float(est.extents_m[2]) / 2
+        top_z = float(centre[2]) + half_h
+        low = TABLE_TOP_Z_M + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M
+        palm = top_z - (PALM_TO_TCP_M - self.PALM_CLEARANCE_M)
+        if style == "pinch":
+            z = top_z - PAD_SIZE_M / 2 - 0.003
+        else:
+            z = float(centre[2])
+        return yaw, width, max(z, low, palm), centre
+
+    def _approach(self, motions: Motions, style: str) -> tuple[float, float]:
+        """Open, go above the object and descend to the grasp pose; (yaw, grasp z)."""
+        yaw, width, z, centre = self._grasp_geometry(style)
+        if width > 2 * FINGER_TRAVEL_M - 0.005:
+            raise OptionAbort("failed", f"object {width * 1000:.0f} mm wide does not fit")
+        self._cell.release()
+        top = float(centre[2] + self._estimate.extents_m[2] / 2)
+        above = top_down([centre[0], centre[1], top + self.APPROACH_HEIGHT_M], yaw)
+        if not motions.move(above, self.FAST_M_S):
+            raise OptionAbort("failed", "approach not reached")
+        if not motions.move(top_down([centre[0], centre[1], z], yaw), self.FINE_M_S):
+            raise OptionAbort("failed", "grasp pose not reached")
+        return yaw, z
+
+    def _retreat_up(self, motions: Motions, dz_m: float = 0.08) -> None:
+        pose = self._cell.robot.tcp_pose_world()
+        pose[2, 3] += dz_m
+        motions.move(top_down(pose[:3, 3], self._yaw), self.FAST_M_S, timeout_s=2.0)
+
+    def _probe(self, motions: Motions, stroke: bool) -> str:
+        self._probes += 1
+        yaw, z = self._approach(motions, "power")
+        self._yaw = yaw
+        opening = motions.close(self.PROBE_FORCE_N)
+        touched = opening > 0.004
+        if touched:
+            if stroke:
+                pose = self._cell.robot.tcp_pose_world()
+                up = top_down([pose[0, 3], pose[1, 3], z + 0.01], yaw)
+                motions.move(up, 0.02, timeout_s=1.5)
+                motions.wait(0.1)
+                motions.move(top_down([pose[0, 3], pose[1, 3], z], yaw), 0.02, timeout_s=1.5)
+            else:
+                motions.wait(0.3)
+        motions.open(0.3)
+        self._retreat_up(motions, 0.06)
+        return "contact" if touched else "failed"
+
+    def _grasp(self, motions: Motions, style: str, level: str) -> str:
+        yaw, z = self._approach(motions, style)
+        self._yaw = yaw
+        force, cap = GRASP_LEVELS_N[level]
+        opening = motions.close(force, cap)
+        if opening < 0.004:
+            motions.open(0.2)
+            self._retreat_up(motions)
+            return "failed"
+        self._grasp_z = z
+        pose = self._cell.robot.tcp_pose_world()
+        lift = top_down([pose[0, 3], pose[1, 3], z + self.LIFT_HEIGHT_M], yaw)
+        motions.move(lift, self.FINE_M_S)
+        if self._cell.robot.opening_m() < 0.004 or not self._lifted:
+            motions.open(0.2)
+            return "failed"
+        self._phase = "held"
+        return "lifted"
+
+    def _transport(self, motions: Motions, speed_m_s: float) -> str:
+        cell = self._cell
+        assert self._grasp_z is not None and self._obj is not None
+        pose = cell.robot.tcp_pose_world()
+        lift_z = max(float(pose[2, 3]), self._grasp_z + self.LIFT_HEIGHT_M * 0.8)
+        tx, ty = self.target_xy
+        self._slip_ticks = 0
+        arrived = motions.move(
+            top_down([tx, ty, lift_z], self._yaw),
+            speed_m_s,
+            until=lambda: self._slip_ticks >= self.SLIP_EVENT_TICKS,
+        )
+        if self._slip_ticks >= self.SLIP_EVENT_TICKS:
+            return "slip"
+        if not arrived:
+            raise OptionAbort("failed", "transport target not reached")
+        bottom_to_tcp = float(cell.robot.tcp_pose_world()[2, 3]) - self._bottom_z_m()
+        place_z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
+        motions.move(top_down([tx, ty, place_z], self._yaw), self.FINE_M_S)
+        motions.open(0.4)
+        self._phase = "released"
+        self._retreat_up(motions, 0.1)
+        motions.wait(0.3)
+        return "placed"
+
+    def _set_down(self, motions: Motions) -> str:
+        cell = self._cell
+        pose = cell.robot.tcp_pose_world()
+        bottom_to_tcp = float(pose[2, 3]) - self._bottom_z_m()
+        z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
+        motions.move(top_down([pose[0, 3], pose[1, 3], z], self._yaw), self.FINE_M_S)
+        motions.open(0.3)
+        self._phase = "pick"
+        self._lifted = False
+        self._retreat_up(motions)
+        return "released"
+
+    # -- progress and judgement ----------------------------------------------------------------
+    def _potential(self) -> float:
+        """Task progress in [0, 1]: lifted 0.4, then up to 0.8 as the object nears the target."""
+        if self._phase == "held":
+            frac = 1.0 - min(1.0, self._object_target_dist() / max(self._start_dist, 1e-3))
+            return 0.4 + 0.4 * frac
+        return 0.0
+
+    def _judge(self, aborted: str | None) -> dict[str, Any]:
+        cell = self._cell
+        assert self._obj is not None
+        c = cell.world.client
+        lin, _ = c.getBaseVelocity(self._obj.body_id)
+        err = self._object_target_dist()
+        frame = cell.frame
+        in_contact = bool(frame is not None and np.any(frame.truth.in_contact))
+        reasons = []
+        if aborted:
+            reasons.append(aborted)
+        else:
+            if err > self.config.success_radius_m:
+                reasons.append(f"placement error {err * 1000:.1f} mm")
+            if in_contact:
+                reasons.append("not released")
+            if float(np.linalg.norm(lin)) > self.config.rest_speed_m_s:
+                reasons.append("not at rest")
+            if cell.peak_pad_force_n >= self.condition.max_force_n:
+                reasons.append(f"crushed: peak force {cell.peak_pad_force_n:.1f} N")
+            if cell.elapsed_s > self.settings.timeout_s:
+                reasons.append("timeout")
+        success = not reasons
+        reason = "; ".join(reasons) or "ok"
+        m = self.metrics.finish(
+            success=success, reason=reason, error_m=err, tolerance_m=self.config.success_radius_m
+        )
+        info = m.as_dict()
+        info.update(
+            peak_force_n=cell.peak_pad_force_n,
+            placement_error_m=err,
+            object=self.spec.name,
+            fragile=self.condition.fragile,
+            options_run=self._options_run,
+            control_ticks=self.metrics_ticks(),
+        )
+        return info
+
+    def metrics_ticks(self) -> int:
+        return int(round(self.metrics.time_s / self._cell.dt_s))
+
+    def _finish(self, aborted: str | None) -> None:
+        self._info = self._judge(aborted)
+        self._done = True
+        self._phase = "done"
+
+    # -- option execution ----------------------------------------------------------------------
+    def run_option(self, index: int) -> OptionOutcome:
+        if self._done:
+            raise TaskError("the episode is over; call reset()")
+        if not 0 <= index < len(self.options):
+            raise TaskError(
+                f"option index {index} out of range for {self.name} (0..{len(self.options) - 1})"
+            )
+        cell = self._cell
+        spec = self.options[index]
+        self._options_run += 1
+        before = self._potential()
+        if self._phase not in spec.phases:
+            cell.tick()
+            st = cell.take_stats()
+            self._maybe_timeout()
+            return OptionOutcome(
+                "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
+            )
+        self._estimate = self.estimator.estimate(self._obj) if self._obj else self._estimate
+        motions = Motions(cell, self._check)
+        r_high = 0.0
+        try:
+            name = spec.name
+            if name.startswith("probe_"):
+                event = self._probe(motions, stroke=name == "probe_stroke")
+                r_high = (0.05 if self._probes == 1 else -0.1) if event == "contact" else -0.2
+            elif name.startswith("grasp_"):
+                _, style, level = name.split("_")
+                event = self._grasp(motions, style, level)
+                r_high = 0.5 if event == "lifted" else -0.5
+            elif name.startswith("transport"):
+                speed = self.FAST_M_S if name == "transport" else self.FINE_M_S
+                event = self._transport(motions, speed)
+                if event == "placed":
+                    self._finish(None)
+                    r_high = 1.0 if self._info["success"] else -0.5
+                else:
+                    r_high = -0.2
+            elif name == "regrasp":
+                event = self._set_down(motions)
+            else:  # pragma: no cover - the option table and this dispatch are kept in step
+                raise TaskError(f"option {name!r} has no implementation")
+        except OptionAbort as abort:
+            event = abort.event
+            self._finish(abort.reason)
+            r_high = -1.0
+        st = cell.take_stats()
+        after = self._potential()
+        r_state = after - before
+        if self._done:
+            r_state = (1.0 - before) if self._info.get("success") else -0.5
+        return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
+
+    def _maybe_timeout(self) -> None:
+        if self._cell.timed_out and not self._done:
+            self._finish("timeout")
+
+    # -- flat control --------------------------------------------------------------------------
+    def flat_tick(self, action: Array) -> tuple[float, float]:
+        cell = self._cell
+        before = self._flat_potential()
+        cell.flat_command(action)
+        cell.tick()
+        self._flat_ticks += 1
+        if self._flat_ticks % 10 == 0 and self._obj is not None:
+            self._estimate = self.estimator.estimate(self._obj)
+        try:
+            self._check()
+        except OptionAbort as abort:
+            self._finish(abort.reason)
+        if not self._done:
+            self._flat_judge()
+        st = cell.take_stats()
+        after = self._flat_potential()
+        r_state = after - before
+        if self._done:
+            r_state = 1.0 if self._info.get("success") else -0.5
+        return st.r_low(), r_state
+
+    def _flat_potential(self) -> float:
+        if self._done:
+            return 0.0
+        if self._lifted and cell_touching(self._cell):
+            frac = 1.0 - min(1.0, self._object_target_dist() / max(self._start_dist, 1e-3))
+            return 0.4 + 0.4 * frac
+        return 0.0
+
+    def _flat_judge(self) -> None:
+        """Flat episodes succeed the moment the object rests, released, on the target."""
+        if not self._lifted or cell_touching(self._cell):
+            return
+        assert self._obj is not None
+        if self._bottom_z_m() > TABLE_TOP_Z_M + 0.01:
+            return
+        lin, _ = self._cell.world.client.getBaseVelocity(self._obj.body_id)
+        if float(np.linalg.norm(lin)) > self.config.rest_speed_m_s:
+            return
+        if self._object_target_dist() <= self.config.success_radius_m:
+            self._finish(None)
+
+
+def cell_touching(cell: TaskCell) -> bool:
+    """Both pads touch something (ground truth, from the suite's labelled truth)."""
+    frame = cell.frame
+    return bool(frame is not None and np.all(frame.truth.normal_force_n > 0.05))

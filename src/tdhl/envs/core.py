@@ -1,0 +1,228 @@
+"""Gymnasium environments over the tasks: option-level (one step = one option) and flat (one step
+= one 100 Hz control tick). They are thin wiring: the task owns sampling, options, termination,
+success, reward terms and metrics; the env checks actions, weighs the reward (eq. 6) and builds
+the observation ``Dict`` of DESIGN §4.4.
+
+``info`` of every step carries ``low_level_steps`` (control ticks the step consumed, so every
+algorithm is compared on the same clock), ``action_mask`` (admissible options, option-level),
+``event`` and the reward terms; at termination it also carries the episode metrics (success,
+time_s, energy_j, grip_force_std_n, peak_force_n, slip_events, error_m, quality, reason).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from tdhl.tasks.base import PROPRIO_DIM, Task, TaskCell, TaskError, TaskSettings
+from tdhl.tasks.registry import make_task
+from tdhl.tasks.reward import multi_level_reward
+
+ObsDict = dict[str, NDArray[np.float32]]
+OBS_BOUND = 1e6
+
+
+def _box(n: int) -> spaces.Box:
+    # Finite bounds (values are clipped to them): SB3 and the Gymnasium checker prefer them.
+    return spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
+
+
+class _TdhlEnv(gym.Env[ObsDict, Any]):
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        task: str,
+        object_set: str | None = None,
+        objects: str | None = None,
+        disturbance: str = "default",
+        noise_snr_db: float | str | None = "auto",
+        modalities: tuple[str, ...] | list[str] | None = None,
+        lighting: str | float = "normal",
+        timeout_s: float = 30.0,
+        render_mode: str | None = None,
+        raw_pressure: bool = False,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode {render_mode!r} is not supported; use one of "
+                f"{self.metadata['render_modes']} (or None)"
+            )
+        if isinstance(disturbance, dict):
+            raise TaskError("disturbance dicts are not supported yet; use none|default|stress")
+        kwargs: dict[str, Any] = {}
+        if modalities is not None:
+            kwargs["modalities"] = tuple(modalities)
+        settings = TaskSettings(
+            object_set=object_set,
+            objects=objects,
+            disturbance=disturbance,
+            noise_snr_db=noise_snr_db,
+            lighting=lighting,
+            timeout_s=timeout_s,
+            **kwargs,
+        )
+        self.task: Task = make_task(task, settings)
+        self.render_mode = render_mode
+        self.raw_pressure = raw_pressure
+        cell: TaskCell = self.task.cell
+        obs: dict[str, spaces.Space[Any]] = {
+            "tactile": _box(cell.tactile_dim),
+            "proprio": _box(PROPRIO_DIM + len(self.task.phases)),
+            "estimate": _box(self.task.estimate_dim),
+        }
+        if raw_pressure:
+            obs["pressure"] = spaces.Box(0.0, OBS_BOUND, shape=(2 * 32 * 32,), dtype=np.float32)
+        self.observation_space = spaces.Dict(obs)
+        self._closed = False
+        self._needs_reset = True
+
+    # -- helpers -------------------------------------------------------------------------------
+    @property
+    def feature_slices(self) -> dict[str, slice]:
+        """Where each tactile modality lies in ``obs["tactile"]``."""
+        return dict(self.task.cell.feature_slices)
+
+    def _obs(self) -> ObsDict:
+        out = {k: np.clip(v, -OBS_BOUND, OBS_BOUND) for k, v in self.task.observation().items()}
+        if self.raw_pressure:
+            frame = self.task.cell.frame
+            p = np.zeros(2 * 32 * 32) if frame is None else frame.pressure.reshape(-1)
+            out["pressure"] = np.nan_to_num(p, nan=0.0).astype(np.float32)
+        return out
+
+    def _reset_task(self, seed: int | None, options: dict[str, Any] | None) -> ObsDict:
+        super().reset(seed=seed)
+        episode_seed = int(self.np_random.integers(2**31 - 1))
+        self.task.reset(episode_seed)
+        self._needs_reset = False
+        return self._obs()
+
+    def _end_info(self, info: dict[str, Any]) -> None:
+        if self.task.done():
+            info.update(self.task.episode_info())
+
+    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+        if self.render_mode != "rgb_array":
+            return None
+        from tdhl.experiments.record import compose_frame
+        from tdhl.sim.render import render_rgb
+
+        cell = self.task.cell
+        frame = cell.frame
+        pressure = np.zeros((2, 32, 32)) if frame is None else frame.pressure
+        label = f"{self.task.name}  t={cell.elapsed_s:5.2f} s  phase={self.task.phase}"
+        return compose_frame(render_rgb(cell.world), pressure, label)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            self.task.close()
+
+
+class OptionEnv(_TdhlEnv):
+    """Option-level (SMDP) env: action = option index; one step runs one option to its end."""
+
+    def __init__(self, task: str, **kwargs: Any) -> None:
+        super().__init__(task, **kwargs)
+        self.action_space = spaces.Discrete(len(self.task.options))
+
+    @property
+    def option_names(self) -> tuple[str, ...]:
+        return self.task.option_names
+
+    def action_masks(self) -> NDArray[np.bool_]:
+        """Admissible options now (sb3-contrib's MaskablePPO convention)."""
+        return self.task.admissible()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsDict, dict[str, Any]]:
+        obs = self._reset_task(seed, options)
+        return obs, {"action_mask": self.task.admissible(), "low_level_steps": 0}
+
+    def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        index = _option_index(action, len(self.task.options))
+        outcome = self.task.run_option(index)
+        terms = multi_level_reward(
+            outcome.r_high,
+            outcome.r_low,
+            outcome.r_state,
+            outcome.slip_excess_n,
+            self.task.reward_weights,
+        )
+        terminated = self.task.done()
+        info: dict[str, Any] = {
+            "low_level_steps": outcome.ticks,
+            "option": self.task.option_names[index],
+            "event": outcome.event,
+            "action_mask": self.task.admissible(),
+            "reward_terms": {
+                "high": terms.high,
+                "low": terms.low,
+                "state": terms.state,
+                "slip": terms.slip,
+            },
+        }
+        self._end_info(info)
+        self._needs_reset = terminated
+        return self._obs(), float(terms.total), terminated, False, info
+
+
+class FlatEnv(_TdhlEnv):
+    """Flat env: action = [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for one 100 Hz control tick."""
+
+    def __init__(self, task: str, **kwargs: Any) -> None:
+        super().__init__(task, **kwargs)
+        n = TaskCell.FLAT_ACTION_DIM
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsDict, dict[str, Any]]:
+        obs = self._reset_task(seed, options)
+        return obs, {"low_level_steps": 0}
+
+    def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
+        if self._needs_reset:
+            raise RuntimeError("call reset() before step() (and after an episode ends)")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (TaskCell.FLAT_ACTION_DIM,):
+            raise ValueError(
+                f"flat action must have shape ({TaskCell.FLAT_ACTION_DIM},), got {a.shape}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"flat action must be finite, got {a.tolist()}")
+        r_low, r_state = self.task.flat_tick(np.clip(a, -1.0, 1.0))
+        weights = self.task.reward_weights
+        slip = self.task.cell.frame.slip if self.task.cell.frame is not None else 0.0
+        terms = multi_level_reward(0.0, r_low, r_state, float(slip), weights)
+        terminated = self.task.done()
+        info: dict[str, Any] = {"low_level_steps": 1}
+        self._end_info(info)
+        self._needs_reset = terminated
+        return self._obs(), float(terms.total), terminated, False, info
+
+
+def _option_index(action: Any, n: int) -> int:
+    """An option index from an int-like action; clear errors for anything else."""
+    a = np.asarray(action)
+    if a.shape not in ((), (1,)):
+        raise ValueError(f"option action must be a single integer, got shape {a.shape}")
+    value = a.reshape(()).item()
+    if isinstance(value, float):
+        if not math.isfinite(value) or value != int(value):
+            raise ValueError(f"option action must be an integer index, got {value!r}")
+    if not isinstance(value, (int, float, np.integer)) or isinstance(value, bool):
+        raise ValueError(f"option action must be an integer index, got {value!r}")
+    index = int(value)
+    if not 0 <= index < n:
+        raise ValueError(f"unknown option index {index}: valid indices are 0..{n - 1}")
+    return index

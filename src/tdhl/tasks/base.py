@@ -1,0 +1,612 @@
+"""What every task shares: settings, the option interface, and the running cell.
+
+A task (DESIGN §5) is a small class with a seeded :meth:`Task.reset`, a set of high-level
+options 𝓗 (:attr:`Task.options`), a phase that says which options are admissible now, the
+execution of one option (:meth:`Task.run_option`, which runs the LAEL at its control rate until a
+tactile event or the option's timeout), one low-level control tick for flat agents
+(:meth:`Task.flat_tick`), termination, success and metrics. Environments (``tdhl.envs``) are
+thin wiring around it.
+
+:class:`TaskCell` is the running machinery a task is made of: one :class:`~tdhl.sim.world.World`,
+the table, the robot and its LAEL, the tactile suite and the feature extractor, the noisy pose
+estimator (the vision stand-in, degraded by the ``lighting`` setting), the slip loop (eq. 7) and
+the disturbances of the chosen level. :meth:`TaskCell.tick` is one 100 Hz control tick: LAEL
+commands, the physics steps it spans, the tactile read, the features, the slip loop and the
+ground-truth bookkeeping (peak pad force per 1 kHz step, from the suite's labelled truth).
+
+Agents see ``observation()`` only: tactile features, proprioception and the noisy estimate.
+Privileged state (true friction, mass, poses) is exposed by :meth:`Task.privileged` for the
+labelled oracle baseline and for tests — never through the observation.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tdhl.control.grip import SlipLoop, SlipLoopConfig
+from tdhl.control.kinematics import top_down_pose
+from tdhl.control.lael import CartesianController
+from tdhl.features.modalities import (
+    MODALITIES,
+    FeatureConfig,
+    TactileFeatureExtractor,
+    modality_slices,
+)
+from tdhl.sensors.frame import TactileFrame
+from tdhl.sensors.suite import SuiteConfig, TactileSuite
+from tdhl.sim.catalog import Catalog, load_catalog
+from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
+from tdhl.sim.estimate import EstimatorConfig
+from tdhl.sim.robot import Robot
+from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
+from tdhl.sim.ur5e import FINGER_TRAVEL_M, GRIP_FORCE_MAX_N, GRIP_FORCE_MIN_N
+from tdhl.sim.world import World
+
+Array = NDArray[np.float64]
+
+LIGHTING_FACTORS: Mapping[str, float] = {"normal": 1.0, "dim": 3.0, "dark": 6.0}
+"""Multiplier of the pose estimate's noise per named lighting setting (the paper's changed
+illumination; the vision stand-in degrades, touch does not)."""
+
+LEVEL_NOISE_SNR_DB: Mapping[str, float | None] = {"none": None, "default": 20.0, "stress": 10.0}
+"""Sensor SNR per disturbance level when ``noise_snr_db`` is left at ``"auto"``: 20 dB is the
+paper's "real sensor" setting, 10 dB its stress scenario."""
+
+PROPRIO_DIM = 21
+"""Length of :meth:`TaskCell.proprio`: q (6), q̇ (6), TCP xyz (3), TCP yaw cos/sin (2), opening,
+measured grip force, commanded grip force, time fraction."""
+
+WORKSPACE_LO_M = (0.25, -0.45, TABLE_TOP_Z_M + 0.005)
+WORKSPACE_HI_M = (0.80, 0.45, 0.50)
+"""Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
+
+
+class TaskError(ValueError):
+    """Bad task input (unknown option, object set, task or setting)."""
+
+
+class Unstable(RuntimeError):
+    """The simulation went numerically unstable (NaN or a body flung away)."""
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """Settings every task takes (the env kwargs of DESIGN §4.4)."""
+
+    object_set: str | None = None
+    """Catalog tag to draw objects from (any tag of the catalog in use); None: the task's."""
+    objects: str | None = None
+    """Path of a user catalog YAML (``--objects FILE``); None: the shipped catalog."""
+    disturbance: str = "default"
+    """``none`` | ``default`` | ``stress`` (stress also switches to the ``stress`` objects and
+    10 dB sensor noise unless those are given)."""
+    noise_snr_db: float | str | None = "auto"
+    """Sensor SNR in dB; None turns noise off; ``"auto"``: per level (none: off, default 20 dB,
+    stress 10 dB)."""
+    lighting: str | float = "normal"
+    """``normal`` | ``dim`` | ``dark`` or a factor ≥ 1 on the pose estimate's noise."""
+    modalities: tuple[str, ...] = MODALITIES
+    """Tactile modalities the features include (subset of pressure, texture, temperature)."""
+    timeout_s: float = 30.0
+    """Episode time limit (simulated s)."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.modalities, (list, str)):
+            mods = (self.modalities,) if isinstance(self.modalities, str) else self.modalities
+            object.__setattr__(self, "modalities", tuple(mods))
+        DisturbanceConfig.level(self.disturbance)  # raises naming the known levels
+        bad = [m for m in self.modalities if m not in MODALITIES]
+        if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
+            raise TaskError(
+                f"TaskSettings.modalities must be a non-empty subset of {MODALITIES}, "
+                f"got {self.modalities!r}"
+            )
+        if isinstance(self.noise_snr_db, str) and self.noise_snr_db != "auto":
+            raise TaskError(
+                f"TaskSettings.noise_snr_db must be a number, None or 'auto', "
+                f"got {self.noise_snr_db!r}"
+            )
+        if isinstance(self.noise_snr_db, (int, float)) and not math.isfinite(self.noise_snr_db):
+            raise TaskError(f"TaskSettings.noise_snr_db must be finite, got {self.noise_snr_db}")
+        self.lighting_factor()  # validates
+        if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
+            raise TaskError(f"TaskSettings.timeout_s must be positive, got {self.timeout_s}")
+
+    def lighting_factor(self) -> float:
+        """The estimate-noise multiplier of :attr:`lighting`."""
+        if isinstance(self.lighting, str):
+            try:
+                return LIGHTING_FACTORS[self.lighting]
+            except KeyError:
+                known = ", ".join(LIGHTING_FACTORS)
+                raise TaskError(
+                    f"unknown lighting {self.lighting!r}; known: {known} or a factor >= 1"
+                ) from None
+        value = float(self.lighting)
+        if not (math.isfinite(value) and value >= 1.0):
+            raise TaskError(f"TaskSettings.lighting factor must be >= 1, got {self.lighting}")
+        return value
+
+    def snr_db(self) -> float | None:
+        if self.noise_snr_db == "auto":
+            return LEVEL_NOISE_SNR_DB[self.disturbance]
+        return None if self.noise_snr_db is None else float(self.noise_snr_db)
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One high-level option h ∈ 𝓗."""
+
+    name: str
+    phases: tuple[str, ...]
+    """Task phases in which the option is admissible."""
+    description: str
+
+
+@dataclass
+class OptionOutcome:
+    """What one option did (returned by :meth:`Task.run_option`)."""
+
+    event: str
+    """Why it ended: ``contact`` | ``lifted`` | ``slip`` | ``seated`` | ``placed`` | ``released``
+    | ``timeout`` | ``failed`` | ``inadmissible`` | ``terminal``."""
+    ticks: int
+    """Control ticks (100 Hz) the option consumed."""
+    r_high: float
+    """Suitability of the choice, judged from the outcome, in [−1, 1]."""
+    r_low: float
+    """Execution accuracy (tracking and force-tracking errors), in [−1, 0]."""
+    r_state: float
+    """Task progress made by the option (difference of the progress potential)."""
+    slip_excess_n: float
+    """Mean over the option's ticks of max(0, δ − τ) (N), for eq. 6's slip penalty."""
+
+
+@dataclass
+class TickStats:
+    """Accumulators over the ticks of one option (for r_L and the slip penalty)."""
+
+    ticks: int = 0
+    tracking_sum_m: float = 0.0
+    force_error_sum_n: float = 0.0
+    slip_excess_sum_n: float = 0.0
+    peak_slip_n: float = 0.0
+
+    def r_low(self, tracking_scale_m: float = 0.01, force_scale_n: float = 20.0) -> float:
+        """−(mean tracking error / scale + mean force error / scale)/2, clipped to [−1, 0]."""
+        if self.ticks == 0:
+            return 0.0
+        track = self.tracking_sum_m / self.ticks / tracking_scale_m
+        force = self.force_error_sum_n / self.ticks / force_scale_n
+        return -min(1.0, 0.5 * (min(track, 1.0) + min(force, 1.0)))
+
+    def slip_excess_n(self) -> float:
+        return self.slip_excess_sum_n / self.ticks if self.ticks else 0.0
+
+
+TickListener = Callable[[], None]
+
+
+class TaskCell:
+    """World + table + robot + LAEL + tactile suite + features + estimator + disturbances."""
+
+    def __init__(self, settings: TaskSettings, default_object_set: str) -> None:
+        self.settings = settings
+        self.catalog: Catalog = load_catalog(settings.objects)
+        tag = settings.object_set
+        if tag is None:
+            tag = "stress" if settings.disturbance == "stress" else default_object_set
+        try:
+            self.specs = self.catalog.select(tag)
+        except (KeyError, ValueError) as exc:
+            raise TaskError(str(exc).strip("'\"")) from None
+        self.object_set = tag
+        self.world = World()
+        build_table(self.world)
+        self.robot = Robot(self.world)
+        self.controller = CartesianController(self.robot)
+        self.dt_s = self.controller.dt_s
+        self.suite = TactileSuite.for_robot(
+            self.world, self.robot, SuiteConfig(noise_snr_db=settings.snr_db())
+        )
+        self.features = TactileFeatureExtractor(FeatureConfig(modalities=settings.modalities))
+        self.feature_dims = TactileFeatureExtractor.dims(self.features.config)
+        self.feature_slices = modality_slices(self.feature_dims)
+        self.tactile_dim = sum(self.feature_dims.values())
+        self.estimator_config = EstimatorConfig(lighting_factor=settings.lighting_factor())
+        self.slip_loop = SlipLoop(self.robot, SlipLoopConfig())
+        self.slip_loop_on = False
+        self.disturbance = DisturbanceConfig.level(settings.disturbance)
+        rng = np.random.default_rng(0)  # replaced per episode
+        self.wind = Wind(self.world, rng, self.disturbance.wind) if self.disturbance.wind else None
+        self.obstacle = (
+            MovingObstacle(self.world, rng, self.disturbance.obstacle)
+            if self.disturbance.obstacle
+            else None
+        )
+        self.listeners: list[TickListener] = []
+        self.frame: TactileFrame | None = None
+        self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
+        self.t0_s = 0.0
+        self.peak_pad_force_n = 0.0
+        self.stats = TickStats()
+        self._force_target_n: float | None = None
+        self._flat_pose: Array | None = None
+        self._flat_yaw = 0.0
+
+    # -- lifetime ------------------------------------------------------------------------------
+    def snapshot(self) -> None:
+        """Save the empty scene (call once the task has built its static scenery)."""
+        self.world.step(50)  # let the arm settle at home before the snapshot
+        self._clean_state = self.world.save_state()
+        self._clean_steps = self.world.step_count
+
+    def restore(self) -> None:
+        """Back to the empty scene: robot home, sensors and features cleared."""
+        for dist in (self.wind, self.obstacle):
+            if dist is not None:
+                dist.stop()
+        self.world.restore_state(self._clean_state, step_count=self._clean_steps)
+        self.robot.reset()
+        self.controller.reset()
+        self.suite.reset()
+        self.features.reset()
+        self.slip_loop_on = False
+        self.frame = None
+        self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
+        self.peak_pad_force_n = 0.0
+        self.stats = TickStats()
+        self._force_target_n = None
+        self._flat_pose = None
+        self._flat_yaw = 0.0
+
+    def start_clock(self) -> None:
+        """The episode starts now: drop what the sensors buffered while the scene settled."""
+        self.suite.read(self.world)
+        self.features.reset()
+        self.peak_pad_force_n = 0.0
+        self.t0_s = self.world.time_s
+
+    def close(self) -> None:
+        self.suite.close()
+        self.world.close()
+
+    # -- time ----------------------------------------------------------------------------------
+    @property
+    def elapsed_s(self) -> float:
+        return self.world.time_s - self.t0_s
+
+    @property
+    def timed_out(self) -> bool:
+        return self.elapsed_s >= self.settings.timeout_s
+
+    # -- grip ----------------------------------------------------------------------------------
+    def grip(self, force_n: float, cap_n: float | None = None, speed_m_s: float = 0.08) -> None:
+        """Close with ``force_n``; with ``cap_n`` the slip loop (eq. 7) may raise it up to the cap."""
+        self.robot.grip(force_n, speed_m_s=speed_m_s)
+        self._force_target_n = float(np.clip(force_n, GRIP_FORCE_MIN_N, GRIP_FORCE_MAX_N))
+        if cap_n is not None:
+            self.slip_loop.config = SlipLoopConfig(max_force_n=max(cap_n, GRIP_FORCE_MIN_N))
+            self.slip_loop.reset(self._force_target_n)
+            self.slip_loop_on = True
+        else:
+            self.slip_loop_on = False
+
+    def release(self) -> None:
+        self.robot.release()
+        self.slip_loop_on = False
+        self._force_target_n = None
+
+    # -- flat low-level control -----------------------------------------------------------------
+    FLAT_SPEED_M_S = 0.25
+    FLAT_YAW_RATE_RAD_S = 1.5
+    FLAT_GRIP_RANGE_N = (GRIP_FORCE_MIN_N, 90.0)
+    FLAT_ACTION_DIM = 5
+
+    def flat_command(self, action: Array) -> None:
+        """Apply a flat action [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for the next tick.
+
+        The first four scale to 0.25 m/s and 1.5 rad/s of a top-down TCP (world frame), the target
+        kept inside the workspace box; grip > 0 closes with 3 + grip·87 N (changes are sent as a
+        new force), grip ≤ 0 opens.
+        """
+        if self._flat_pose is None:
+            self._flat_pose = self.robot.tcp_pose_world()
+            self._flat_yaw = tcp_yaw(self._flat_pose)
+        v = np.asarray(action[:3], dtype=float) * self.FLAT_SPEED_M_S
+        w = float(action[3]) * self.FLAT_YAW_RATE_RAD_S
+        xyz = clamp_to_workspace(self._flat_pose[:3, 3] + v * self.dt_s)
+        self._flat_yaw = math.remainder(self._flat_yaw + w * self.dt_s, 2 * math.pi)
+        self._flat_pose = top_down_pose(xyz, self._flat_yaw)
+        self.controller.servo(self._flat_pose, np.array([v[0], v[1], v[2], 0.0, 0.0, w]))
+        grip = float(action[4])
+        if grip > 0:
+            lo, hi = self.FLAT_GRIP_RANGE_N
+            force = lo + grip * (hi - lo)
+            if not self.robot.gripper_closing:
+                self.grip(force, None)
+            elif abs(force - self.robot.commanded_grip_force_n) > 0.5:
+                self.robot.set_grip_force(force)
+                self._force_target_n = force
+        elif self.robot.gripper_closing:
+            self.release()
+
+    # -- the control tick ----------------------------------------------------------------------
+    def tick(self) -> TactileFrame:
+        """One control tick: LAEL, physics, tactile read, features, slip loop, bookkeeping."""
+        self.controller.step()
+        frame = self.suite.read(self.world)
+        self.frame = frame
+        vec = self.features.update(frame).as_vector()
+        np.clip(vec, -1e6, 1e6, out=vec)
+        self.tactile = np.nan_to_num(vec, nan=0.0).astype(np.float32)
+        if self.slip_loop_on:
+            self.slip_loop.update(float(frame.slip))
+            self._force_target_n = self.slip_loop.force_n
+        trace = frame.truth.normal_force_trace_n
+        if trace.shape[1]:
+            self.peak_pad_force_n = max(self.peak_pad_force_n, float(trace.max()))
+        st = self.stats
+        st.ticks += 1
+        st.tracking_sum_m += self.controller.last_tracking_error_m
+        if self._force_target_n is not None and self.robot.opening_m() > 0.002:
+            measured = self.robot.measured_grip_force_n()
+            st.force_error_sum_n += abs(measured - self._force_target_n)
+        excess = max(0.0, float(frame.slip) - self.slip_loop.config.threshold_n)
+        st.slip_excess_sum_n += excess
+        st.peak_slip_n = max(st.peak_slip_n, float(frame.slip))
+        for listener in self.listeners:
+            listener()
+        return frame
+
+    def take_stats(self) -> TickStats:
+        """The accumulators since the last call (one option's worth), then start afresh."""
+        out, self.stats = self.stats, TickStats()
+        return out
+
+    # -- observation pieces --------------------------------------------------------------------
+    def proprio(self) -> NDArray[np.float32]:
+        """Proprioception (see :data:`PROPRIO_DIM`)."""
+        q, qd, _ = self.robot.joint_state()
+        tcp = self.robot.tcp_pose_world()
+        yaw = math.atan2(tcp[1, 0], tcp[0, 0])
+        out = np.concatenate(
+            [
+                q,
+                qd,
+                tcp[:3, 3],
+                [math.cos(yaw), math.sin(yaw)],
+                [
+                    self.robot.opening_m() / (2 * FINGER_TRAVEL_M),
+                    self.robot.measured_grip_force_n() / 100.0,
+                    self.robot.commanded_grip_force_n / 100.0
+                    if self.robot.gripper_closing
+                    else 0.0,
+                    min(self.elapsed_s / self.settings.timeout_s, 1.0),
+                ],
+            ]
+        )
+        return np.nan_to_num(out, nan=0.0).astype(np.float32)
+
+    # -- checks --------------------------------------------------------------------------------
+    def check_stable(self, body_ids: tuple[int, ...]) -> None:
+        """Raise :class:`Unstable` on NaN joint states or a body flung out of the scene."""
+        q, qd, _ = self.robot.joint_state()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise Unstable("robot joint state is not finite")
+        c = self.world.client
+        for body in body_ids:
+            pos, _ = c.getBasePositionAndOrientation(body)
+            lin, _ = c.getBaseVelocity(body)
+            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))):
+                raise Unstable(f"body {body} state is not finite")
+            if abs(pos[0]) > 3 or abs(pos[1]) > 3 or not -1.0 < pos[2] < 3.0:
+                raise Unstable(f"body {body} left the scene at {tuple(round(p, 2) for p in pos)}")
+            if float(np.linalg.norm(lin)) > 20.0:
+                raise Unstable(f"body {body} moves at {float(np.linalg.norm(lin)):.0f} m/s")
+
+
+def clamp_to_workspace(xyz: Array) -> Array:
+    """Keep a TCP target inside :data:`WORKSPACE_LO_M` … :data:`WORKSPACE_HI_M`."""
+    out: Array = np.clip(np.asarray(xyz, dtype=float), WORKSPACE_LO_M, WORKSPACE_HI_M)
+    return out
+
+
+def tcp_yaw(pose: Array) -> float:
+    """Yaw of a top-down TCP pose as :func:`~tdhl.control.kinematics.top_down_pose` takes it."""
+    # top_down_pose(xyz, yaw) = Rz(yaw)·Rx(π): its x axis is at ``yaw`` about world z.
+    return math.atan2(pose[1, 0], pose[0, 0])
+
+
+def top_down(xyz: Array | list[float], yaw_rad: float) -> Array:
+    """A top-down TCP pose at ``xyz`` (clamped to the workspace) with closing-axis ``yaw_rad``."""
+    return top_down_pose(clamp_to_workspace(np.asarray(xyz, dtype=float)), yaw_rad)
+
+
+@dataclass
+class StepResult:
+    """One env step's worth, from a task."""
+
+    reward: float
+    terminated: bool
+    truncated: bool
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+class Task(ABC):
+    """Base class of the three tasks; see the module docstring."""
+
+    name: str
+    """Task id as the CLI spells it (``grasp_place``, ``slippery_vibration``, ``peg_in_hole``)."""
+    options: tuple[OptionSpec, ...]
+    phases: tuple[str, ...]
+    default_object_set: str
+    estimate_dim: int
+    """Length of :meth:`estimate`."""
+
+    def __init__(self, settings: TaskSettings) -> None:
+        self.settings = settings
+
+    # -- episode -------------------------------------------------------------------------------
+    @abstractmethod
+    def reset(self, seed: int) -> None:
+        """Start a seeded episode (same seed → same episode)."""
+
+    @property
+    @abstractmethod
+    def cell(self) -> TaskCell: ...
+
+    @property
+    @abstractmethod
+    def phase(self) -> str:
+        """The current phase (decides which options are admissible)."""
+
+    @abstractmethod
+    def estimate(self) -> NDArray[np.float32]:
+        """The noisy object/target estimate an agent may see (vision stand-in)."""
+
+    @abstractmethod
+    def run_option(self, index: int) -> OptionOutcome:
+        """Execute option ``index`` until its event or timeout (admissibility already checked
+        by :meth:`step_option`)."""
+
+    @abstractmethod
+    def flat_tick(self, action: Array) -> tuple[float, float]:
+        """Apply one low-level action (already validated, in [−1, 1]) for one control tick;
+        returns (r_low, r_state) of the tick."""
+
+    @abstractmethod
+    def done(self) -> bool:
+        """Whether the episode is over (success or failure decided)."""
+
+    @abstractmethod
+    def episode_info(self) -> dict[str, Any]:
+        """The episode's metrics (DESIGN §5) once :meth:`done`; includes success and reason."""
+
+    @abstractmethod
+    def privileged(self) -> dict[str, Any]:
+        """Ground truth for the oracle baseline and tests (never an observation)."""
+
+    @property
+    @abstractmethod
+    def reward_weights(self) -> Any: ...
+
+    # -- shared --------------------------------------------------------------------------------
+    phase_defaults: dict[str, str] = {}
+    """Phase → the option a ``fixed:<name>`` agent uses where ``name`` is not admissible (the
+    phase's non-strategic default, e.g. transport once the object is held)."""
+
+    def close(self) -> None:
+        """Release the simulator (safe to call twice)."""
+        self.cell.close()
+
+    @property
+    def option_names(self) -> tuple[str, ...]:
+        return tuple(o.name for o in self.options)
+
+    def option_index(self, name: str) -> int:
+        try:
+            return self.option_names.index(name)
+        except ValueError:
+            raise TaskError(
+                f"unknown option {name!r} for task {self.name}; known: {', '.join(self.option_names)}"
+            ) from None
+
+    def admissible(self) -> NDArray[np.bool_]:
+        """Mask of the options admissible in the current phase."""
+        phase = self.phase
+        return np.array([phase in o.phases for o in self.options], dtype=bool)
+
+    def phase_onehot(self) -> NDArray[np.float32]:
+        out = np.zeros(len(self.phases), dtype=np.float32)
+        if self.phase in self.phases:
+            out[self.phases.index(self.phase)] = 1.0
+        return out
+
+    def observation(self) -> dict[str, NDArray[np.float32]]:
+        """The agent's view: tactile features, proprioception (+ own phase), noisy estimate."""
+        cell = self.cell
+        return {
+            "tactile": cell.tactile.copy(),
+            "proprio": np.concatenate([cell.proprio(), self.phase_onehot()]),
+            "estimate": self.estimate(),
+        }
+
+
+class OptionAbort(Exception):
+    """Raised inside an option by a per-tick check (crush, drop, timeout, instability)."""
+
+    def __init__(self, event: str, reason: str) -> None:
+        super().__init__(reason)
+        self.event = event
+        self.reason = reason
+
+
+TickCheck = Callable[[], None]
+
+
+class Motions:
+    """Motion primitives options are built from; every tick goes through ``cell.tick`` and then
+    ``check`` (which raises :class:`OptionAbort` to end the option early)."""
+
+    def __init__(self, cell: TaskCell, check: TickCheck) -> None:
+        self.cell = cell
+        self.check = check
+
+    def tick(self) -> None:
+        self.cell.tick()
+        self.check()
+
+    def move(
+        self,
+        pose: Array,
+        speed_m_s: float,
+        timeout_s: float = 6.0,
+        tol_m: float = 2e-3,
+        until: Callable[[], bool] | None = None,
+    ) -> bool:
+        """Move the TCP along a straight segment; True once there (or once ``until()``)."""
+        ctrl = self.cell.controller
+        ctrl.move_to(pose, speed_m_s)
+        for _ in range(max(1, int(timeout_s / ctrl.dt_s))):
+            self.tick()
+            if until is not None and until():
+                return True
+            if ctrl.segment_done and ctrl.last_tracking_error_m < tol_m:
+                return True
+        return False
+
+    def wait(self, duration_s: float, until: Callable[[], bool] | None = None) -> bool:
+        """Hold still for ``duration_s`` (True early once ``until()``)."""
+        for _ in range(max(1, int(round(duration_s / self.cell.dt_s)))):
+            self.tick()
+            if until is not None and until():
+                return True
+        return False
+
+    def close(self, force_n: float, cap_n: float | None = None, timeout_s: float = 1.5) -> float:
+        """Close with ``force_n`` until the fingers stall (5 still ticks); returns the opening."""
+        cell = self.cell
+        cell.grip(force_n, cap_n)
+        robot = cell.robot
+        still = 0
+        prev = robot.opening_m()
+        for _ in range(int(timeout_s / cell.dt_s)):
+            self.tick()
+            now = robot.opening_m()
+            still = still + 1 if abs(now - prev) < 1e-4 else 0
+            prev = now
+            if still >= 5:
+                break
+        return robot.opening_m()
+
+    def open(self, duration_s: float = 0.3) -> None:
+        self.cell.release()
+        self.wait(duration_s)
