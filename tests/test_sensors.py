@@ -447,7 +447,7 @@ def test_slip_loop_law_and_bounds() -> None:
         assert loop.update(50.0) == 100.0  # capped
         assert held.robot.commanded_grip_force_n == pytest.approx(100.0)
         with pytest.raises(ValueError, match="max_force_n"):
-            SlipLoopConfig(max_force_n=5.0)
+            SlipLoopConfig(max_force_n=1.0)  # below the gripper minimum (3 N)
     finally:
         held.close()
 

@@ -86,6 +86,48 @@ def _cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from tdhl.experiments.evaluate import EvalConfig, evaluate
+
+    config = EvalConfig(
+        algo=args.algo,
+        task=args.task,
+        trials=args.trials,
+        seed=args.seed,
+        objects=args.objects,
+        object_set=args.object_set,
+        disturbance=args.disturbance,
+        lighting=args.lighting,
+    )
+    result = evaluate(config, workers=args.workers)
+    if args.out:
+        from tdhl.util import atomic_write_json
+
+        atomic_write_json(args.out, result)
+    _print_result(result, args.json, width=24)
+    return 0
+
+
+def _cmd_record(args: argparse.Namespace) -> int:
+    from tdhl.experiments.record import record_episode
+
+    result = record_episode(
+        args.task,
+        args.algo,
+        args.out,
+        seed=args.seed,
+        disturbance=args.disturbance,
+        object_set=args.object_set,
+        objects=args.objects,
+        fps=args.fps,
+    )
+    _print_result(result, args.json, width=12)
+    return 0
+
+
+TASK_NAMES = ("grasp_place", "slippery_vibration", "peg_in_hole")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="tdhl",
@@ -136,6 +178,36 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default=None, help="also write the summary JSON here")
     demo.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     demo.set_defaults(func=_cmd_demo)
+
+    ev = sub.add_parser("eval", help="evaluate an agent on a task (metrics with 95 % CIs)")
+    ev.add_argument(
+        "--algo", required=True, help="oracle | scripted | random | fixed:<option name>"
+    )
+    ev.add_argument("--task", required=True, choices=TASK_NAMES)
+    ev.add_argument("--trials", type=int, default=100, help="episodes (default 100)")
+    ev.add_argument("--seed", type=int, default=0, help="base seed of the trials")
+    ev.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
+    ev.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
+    ev.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
+    ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
+    ev.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+    )
+    ev.add_argument("--out", default=None, help="also write the result JSON here")
+    ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ev.set_defaults(func=_cmd_eval)
+
+    rec = sub.add_parser("record", help="video of one episode with the tactile maps beside it")
+    rec.add_argument("--task", required=True, choices=TASK_NAMES)
+    rec.add_argument("--algo", default="oracle", help="calibration agent (default: oracle)")
+    rec.add_argument("--seed", type=int, default=0)
+    rec.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
+    rec.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
+    rec.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
+    rec.add_argument("--fps", type=int, default=20, help="frames per simulated second")
+    rec.add_argument("--out", required=True, help="output .mp4 or .gif")
+    rec.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    rec.set_defaults(func=_cmd_record)
     return parser
 
 

@@ -34,6 +34,7 @@ def _box(n: int) -> spaces.Box:
 
 class _TdhlEnv(gym.Env[ObsDict, Any]):
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    touch_memory: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -89,7 +90,8 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         return dict(self.task.cell.feature_slices)
 
     def _obs(self) -> ObsDict:
-        out = {k: np.clip(v, -OBS_BOUND, OBS_BOUND) for k, v in self.task.observation().items()}
+        raw = self.task.observation(touch_memory=self.touch_memory)
+        out = {k: np.clip(v, -OBS_BOUND, OBS_BOUND) for k, v in raw.items()}
         if self.raw_pressure:
             frame = self.task.cell.frame
             p = np.zeros(2 * 32 * 32) if frame is None else frame.pressure.reshape(-1)
@@ -127,6 +129,8 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
 
 class OptionEnv(_TdhlEnv):
     """Option-level (SMDP) env: action = option index; one step runs one option to its end."""
+
+    touch_memory: ClassVar[bool] = True
 
     def __init__(self, task: str, **kwargs: Any) -> None:
         super().__init__(task, **kwargs)
@@ -178,6 +182,8 @@ class OptionEnv(_TdhlEnv):
 
 class FlatEnv(_TdhlEnv):
     """Flat env: action = [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for one 100 Hz control tick."""
+
+    touch_memory: ClassVar[bool] = False
 
     def __init__(self, task: str, **kwargs: Any) -> None:
         super().__init__(task, **kwargs)

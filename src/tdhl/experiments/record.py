@@ -216,3 +216,78 @@ def _write_mp4(stack: RGBImage, path: Path, fps: int) -> None:
             writer.append_data(frame)
     finally:
         writer.close()
+
+
+def record_episode(
+    task: str,
+    algo: str,
+    out: str | os.PathLike[str],
+    seed: int = 0,
+    disturbance: str = "default",
+    object_set: str | None = None,
+    objects: str | None = None,
+    fps: int = 20,
+    max_frames: int = 900,
+) -> dict[str, object]:
+    """Run one episode of a calibration agent and write its video (scene + pressure maps).
+
+    A frame is rendered every ``100 / fps`` control ticks from inside the option (the render is
+    a per-tick listener of the task cell), so options show their motion, not just their ends.
+    """
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401  (registers the env ids)
+    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.envs.registration import TASK_ENV_NAMES
+
+    if task not in TASK_ENV_NAMES:
+        raise ValueError(f"unknown task {task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    if not 1 <= fps <= 100:
+        raise ValueError(f"fps must be within 1..100, got {fps}")
+    env = gym.make(
+        f"tdhl/{TASK_ENV_NAMES[task]}-v0",
+        disturbance=disturbance,
+        object_set=object_set,
+        objects=objects,
+        render_mode="rgb_array",
+    )
+    frames: list[RGBImage] = []
+    every = max(1, round(100 / fps))
+    base = env.unwrapped
+    cell = base.task.cell  # type: ignore[attr-defined]
+    count = [0]
+
+    def grab() -> None:
+        count[0] += 1
+        if count[0] % every == 0 and len(frames) < max_frames:
+            frames.append(base.render())  # type: ignore[arg-type]
+
+    try:
+        agent = make_calibration_agent(algo, env, seed=seed)
+        obs, _ = env.reset(seed=seed)
+        cell.listeners.append(grab)
+        frames.append(base.render())  # type: ignore[arg-type]
+        info: dict[str, object] = {}
+        done = False
+        options = []
+        while not done:
+            action, _ = agent.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            options.append(str(info["option"]))
+            done = bool(terminated or truncated)
+        frames.append(base.render())  # type: ignore[arg-type]
+    finally:
+        if grab in cell.listeners:
+            cell.listeners.remove(grab)
+        env.close()
+    path = write_video(frames, out, fps=fps)
+    return {
+        "out": str(path),
+        "frames": len(frames),
+        "task": task,
+        "algo": algo,
+        "seed": seed,
+        "options": options,
+        "success": info.get("success"),
+        "reason": info.get("reason"),
+    }

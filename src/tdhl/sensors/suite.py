@@ -279,6 +279,8 @@ class TactileSuite:
         self._sampled_pads: list[Any] = []
         self._sampled_links: dict[tuple[int, int], tuple[Any, ...]] = {}
         self._touched = [None] * n
+        self._pads_loaded = True  # read the load cells until a contact sample says otherwise
+        self._zero_forces = [0.0] * n
         self._slip_hold = [0.0] * n
         self._truth_force = [0.0] * n
         self._out_film: list[Array] = []
@@ -311,10 +313,17 @@ class TactileSuite:
         # The film's load every step: the pad joint's reaction force along the pad normal (what a
         # load cell behind the skin measures: all contact normal forces plus the pad's inertia).
         forces = self._blk_force
-        for get_states in self._joint_readers:
-            for st in get_states():
-                fz = st[2][2]
-                forces.append(fz if fz > 0.0 else 0.0)
+        if self._pads_loaded:
+            for get_states in self._joint_readers:
+                for st in get_states():
+                    fz = st[2][2]
+                    forces.append(fz if fz > 0.0 else 0.0)
+        else:
+            # No pad touched anything at the last contact sample: the load cell reads zero (its
+            # only other input, the 10 g pad's inertia, is below a millinewton), so the per-step
+            # joint read is skipped. It resumes from the sample that sees a contact, so a touch
+            # reaches the film at most one contact period (10 ms) late.
+            forces += self._zero_forces
         t = step * world.dt_s
         blk_t = self._blk_t
         blk_t.append(t)
@@ -392,6 +401,7 @@ class TactileSuite:
                 pad_states += [None] * len(links)
         self._sampled_pads = pad_states
         self._sampled_links = velocities
+        self._pads_loaded = any(contacts)
         for i, cps in enumerate(contacts):
             if not cps:
                 self._slip_hold[i] = 0.0

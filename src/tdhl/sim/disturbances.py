@@ -68,6 +68,8 @@ class Wind:
         self.config = config
         self.name = name
         self._bodies: dict[int, Array] = {}  # body id → AABB extents (m)
+        self._forces: list[tuple[int, list[float]]] = []  # held drag per body (N, world)
+        self._steps_left = 0
         self.mean_speed_m_s = 0.0
         self.speed_m_s = 0.0
         self.direction_rad = 0.0
@@ -83,6 +85,8 @@ class Wind:
         self.speed_m_s = self.mean_speed_m_s
         self.direction_rad = float(self.rng.uniform(-math.pi, math.pi))
         self._bodies.clear()
+        self._forces = []
+        self._steps_left = 0
         self.enabled = hi > 0
         if self.enabled:
             self.world.add_hook(self.name, self._apply)
@@ -101,6 +105,7 @@ class Wind:
             l2, h2 = (np.asarray(v) for v in c.getAABB(body_id, link))
             lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
         self._bodies[body_id] = hi - lo
+        self._forces = []
 
     def velocity_m_s(self) -> Array:
         """Current wind velocity (horizontal, world frame)."""
@@ -134,13 +139,21 @@ class Wind:
             cfg.direction_drift_rad_s * math.sqrt(dt_s) * float(self.rng.standard_normal())
         )
 
+    UPDATE_EVERY_STEPS = 10
+    """The gust state and the drag (which depends on the body's velocity) are recomputed every
+    this many physics steps (100 Hz: gusts have a 0.5 s time constant) and the force re-applied
+    every step (PyBullet clears external forces after each step)."""
+
     def _apply(self, world: World) -> None:
-        self._advance(world.dt_s)
         c = world.client
-        for body_id in self._bodies:
-            force = self.drag_force_n(body_id)
+        if self._steps_left <= 0 or len(self._forces) != len(self._bodies):
+            self._advance(world.dt_s * self.UPDATE_EVERY_STEPS)
+            self._forces = [(b, self.drag_force_n(b).tolist()) for b in self._bodies]
+            self._steps_left = self.UPDATE_EVERY_STEPS
+        self._steps_left -= 1
+        for body_id, force in self._forces:
             pos, _ = c.getBasePositionAndOrientation(body_id)
-            c.applyExternalForce(body_id, -1, force.tolist(), pos, pybullet.WORLD_FRAME)
+            c.applyExternalForce(body_id, -1, force, pos, pybullet.WORLD_FRAME)
 
 
 @dataclass(frozen=True)
@@ -154,6 +167,28 @@ class ObstacleConfig:
     """Force limit of the obstacle's drive: it pushes objects but yields to the arm."""
     workspace_centre_xy: tuple[float, float] = (0.5, 0.0)
     workspace_radius_m: float = 0.3
+    probability: float = 1.0
+    """Chance that an episode has a crossing at all ("an occasional moving obstacle")."""
+    clear_radius_m: float = 0.0
+    """The chord keeps at least this distance from the points passed to ``reset`` as
+    ``keep_clear_xy`` (e.g. the object's start and the target), m."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.probability <= 1.0:
+            raise ValueError(
+                f"ObstacleConfig.probability must be in [0, 1], got {self.probability}"
+            )
+        if self.clear_radius_m < 0:
+            raise ValueError(
+                f"ObstacleConfig.clear_radius_m must be >= 0, got {self.clear_radius_m}"
+            )
+
+
+DEFAULT_OBSTACLE = ObstacleConfig(probability=0.5, clear_radius_m=0.08, max_push_force_n=20.0)
+"""Default level: half the episodes see a crossing, which keeps 8 cm from the given points (the
+tasks pass the object's start and the target) and pushes with at most 20 N."""
+STRESS_OBSTACLE = ObstacleConfig()
+"""Stress level: a crossing every episode, anywhere, pushing with up to 40 N."""
 
 
 class MovingObstacle:
@@ -198,29 +233,48 @@ class MovingObstacle:
         self._duration_s = 0.0
         self._entered = False
 
-    def reset(self, t0_s: float, rng: np.random.Generator | None = None) -> None:
-        """Plan this episode's crossing (a chord through the workspace circle), drawing from
-        ``rng`` when given."""
+    def reset(
+        self,
+        t0_s: float,
+        rng: np.random.Generator | None = None,
+        keep_clear_xy: tuple[tuple[float, float], ...] = (),
+    ) -> None:
+        """Plan this episode's crossing (a chord through the workspace circle, clear of
+        ``keep_clear_xy`` by ``clear_radius_m``), or none with probability 1 − ``probability``;
+        draws from ``rng`` when given."""
         if rng is not None:
             self.rng = rng
         cfg = self.config
         c = self.world.client
         c.resetBasePositionAndOrientation(self.body_id, self.PARK_XYZ, (0, 0, 0, 1))
         c.changeConstraint(self._constraint, list(self.PARK_XYZ), maxForce=cfg.max_push_force_n)
-        ang = float(self.rng.uniform(-math.pi, math.pi))
-        offset = float(self.rng.uniform(-0.5, 0.5)) * cfg.workspace_radius_m
+        self.start_s = math.inf
+        self._entered = False
+        active = float(self.rng.random()) < cfg.probability
         centre = np.asarray(cfg.workspace_centre_xy)
-        direction = np.array([math.cos(ang), math.sin(ang)])
-        normal = np.array([-direction[1], direction[0]])
         z = cfg.size_m[2] / 2 + 0.001
-        a = centre + offset * normal - cfg.workspace_radius_m * direction
-        b = centre + offset * normal + cfg.workspace_radius_m * direction
+        speed = float(self.rng.uniform(*cfg.speed_range_m_s))
+        start = float(self.rng.uniform(*cfg.start_time_range_s))
+        planned = False
+        for _ in range(20):  # a few draws find a chord clear of the kept points
+            ang = float(self.rng.uniform(-math.pi, math.pi))
+            offset = float(self.rng.uniform(-0.5, 0.5)) * cfg.workspace_radius_m
+            direction = np.array([math.cos(ang), math.sin(ang)])
+            normal = np.array([-direction[1], direction[0]])
+            a = centre + offset * normal - cfg.workspace_radius_m * direction
+            b = centre + offset * normal + cfg.workspace_radius_m * direction
+            if all(
+                _segment_distance(np.asarray(p), a, b) >= cfg.clear_radius_m for p in keep_clear_xy
+            ):
+                planned = True
+                break
         self._from = np.array([a[0], a[1], z])
         self._to = np.array([b[0], b[1], z])
-        speed = float(self.rng.uniform(*cfg.speed_range_m_s))
         self._duration_s = 2 * cfg.workspace_radius_m / speed
-        self.start_s = t0_s + float(self.rng.uniform(*cfg.start_time_range_s))
-        self._entered = False
+        if not (active and planned):
+            self.stop()
+            return
+        self.start_s = t0_s + start
         self.world.add_hook(self._hook, self._drive)
 
     def stop(self) -> None:
@@ -272,6 +326,13 @@ class MovingObstacle:
         return True
 
 
+def _segment_distance(p: Array, a: Array, b: Array) -> float:
+    """Distance of point ``p`` from the segment ``a``–``b`` (2-D, m)."""
+    ab = b - a
+    t = float(np.clip(np.dot(p - a, ab) / max(float(np.dot(ab, ab)), 1e-12), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
 @dataclass(frozen=True)
 class DisturbanceConfig:
     """Which disturbances an episode has."""
@@ -285,7 +346,7 @@ class DisturbanceConfig:
         if name == "none":
             return DisturbanceConfig()
         if name == "default":
-            return DisturbanceConfig(wind=DEFAULT_WIND, obstacle=ObstacleConfig())
+            return DisturbanceConfig(wind=DEFAULT_WIND, obstacle=DEFAULT_OBSTACLE)
         if name == "stress":
-            return DisturbanceConfig(wind=STRESS_WIND, obstacle=ObstacleConfig())
+            return DisturbanceConfig(wind=STRESS_WIND, obstacle=STRESS_OBSTACLE)
         raise ValueError(f"unknown disturbance level {name!r}; known: none, default, stress")

@@ -234,6 +234,7 @@ class TaskCell:
         self.listeners: list[TickListener] = []
         self.frame: TactileFrame | None = None
         self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
+        self.touch_tactile = self.tactile
         self.t0_s = 0.0
         self.peak_pad_force_n = 0.0
         self.stats = TickStats()
@@ -261,6 +262,7 @@ class TaskCell:
         self.slip_loop_on = False
         self.frame = None
         self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
+        self.touch_tactile = self.tactile
         self.peak_pad_force_n = 0.0
         self.stats = TickStats()
         self._force_target_n = None
@@ -303,6 +305,9 @@ class TaskCell:
         self.robot.release()
         self.slip_loop_on = False
         self._force_target_n = None
+
+    TOUCH_N = 0.3
+    """Summed pressure per array above which the touch memory is refreshed (N)."""
 
     # -- flat low-level control -----------------------------------------------------------------
     FLAT_SPEED_M_S = 0.25
@@ -347,6 +352,12 @@ class TaskCell:
         vec = self.features.update(frame).as_vector()
         np.clip(vec, -1e6, 1e6, out=vec)
         self.tactile = np.nan_to_num(vec, nan=0.0).astype(np.float32)
+        # Touch memory: the features of the latest tick on which both arrays sensed a load (the
+        # sensor's own reading, not ground truth), so a decision after a probe still sees it.
+        if float(frame.pressure[0].sum()) > self.TOUCH_N and float(frame.pressure[1].sum()) > (
+            self.TOUCH_N
+        ):
+            self.touch_tactile = self.tactile
         if self.slip_loop_on:
             self.slip_loop.update(float(frame.slip))
             self._force_target_n = self.slip_loop.force_n
@@ -530,11 +541,16 @@ class Task(ABC):
             out[self.phases.index(self.phase)] = 1.0
         return out
 
-    def observation(self) -> dict[str, NDArray[np.float32]]:
-        """The agent's view: tactile features, proprioception (+ own phase), noisy estimate."""
+    def observation(self, touch_memory: bool = True) -> dict[str, NDArray[np.float32]]:
+        """The agent's view: tactile features, proprioception (+ own phase), noisy estimate.
+
+        With ``touch_memory`` (option-level envs) ``tactile`` holds the features of the latest
+        tick on which both arrays sensed a load — after a probe that let go, what it felt; flat
+        envs pass False and see the current tick's features.
+        """
         cell = self.cell
         return {
-            "tactile": cell.tactile.copy(),
+            "tactile": (cell.touch_tactile if touch_memory else cell.tactile).copy(),
             "proprio": np.concatenate([cell.proprio(), self.phase_onehot()]),
             "estimate": self.estimate(),
         }

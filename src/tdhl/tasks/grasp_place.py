@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
-from tdhl.sim.catalog import Catalog, ObjectSpec, load_catalog
+from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
 from tdhl.sim.estimate import PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
@@ -189,6 +189,7 @@ class GroundTruthMonitor:
 
     LIFT_CLEARANCE_M = 0.05
     DROP_HEIGHT_M = 0.02
+    DROP_TICKS = 10
     SLIP_SPEED_M_S = 0.005
     """Relative object/TCP speed above which a held object counts as slipping (ground truth)."""
 
@@ -296,19 +297,22 @@ class GroundTruthMonitor:
 # ============================================================================ the option-level task
 
 GRASP_LEVELS_N: dict[str, tuple[float, float]] = {
-    "light": (5.0, 7.5),
+    "light": (8.0, 10.0),
     "medium": (25.0, 37.5),
     "firm": (60.0, 90.0),
 }
 """Grip-force level → (start force, slip-loop cap) in N. The slip loop (eq. 7) is always on and
 may raise the grip up to the cap; the level is the high-level choice."""
 
-FRAGILE_FORCE_RANGE_N = (12.0, 20.0)
+FRAGILE_FORCE_RANGE_N = (14.0, 22.0)
 """Damage force of a thin-walled variant (N), drawn per episode."""
 FRAGILE_STIFFNESS_SCALE = 0.3
 """Thin walls are compliant: the contact stiffness the pressure arrays feel is scaled by this."""
 FRAGILE_PROBABILITY = 0.5
 """Chance that a non-metal object is a thin-walled variant (metals never are)."""
+OILY_FRICTION_SCALE = (0.45, 0.6)
+"""Metal parts arrive with a film of cutting fluid: their μ is scaled by a factor drawn from this
+range (so the light grip no longer carries them; touch tells metal by its cooling)."""
 
 GEOMETRY_CLASSES = (
     "box",
@@ -329,23 +333,26 @@ class HiddenCondition:
     fragile: bool
     max_force_n: float
     """The damage force of this instance (N)."""
+    friction_scale: float = 1.0
+    """Factor on the catalog μ (a fluid film on metal parts)."""
 
 
-def _variant(spec: ObjectSpec, fragile: bool, max_force_n: float) -> ObjectSpec:
-    """``spec`` as a thin-walled variant: lower damage force, compliant contact."""
-    if not fragile:
+def _variant(spec: ObjectSpec, condition: HiddenCondition) -> ObjectSpec:
+    """``spec`` under a hidden condition: thin walls (lower damage force, compliant contact)
+    and/or a fluid film (lower μ)."""
+    if not condition.fragile and condition.friction_scale == 1.0:
         return spec
-    parts = tuple(
-        dataclasses.replace(
-            p,
-            material=dataclasses.replace(
-                p.material,
-                max_force_n=max_force_n,
-                stiffness=p.material.stiffness * FRAGILE_STIFFNESS_SCALE,
-            ),
-        )
-        for p in spec.parts
-    )
+
+    def changed(material: Material) -> Material:
+        if condition.fragile:
+            material = dataclasses.replace(
+                material,
+                max_force_n=condition.max_force_n,
+                stiffness=material.stiffness * FRAGILE_STIFFNESS_SCALE,
+            )
+        return dataclasses.replace(material, friction=material.friction * condition.friction_scale)
+
+    parts = tuple(dataclasses.replace(p, material=changed(p.material)) for p in spec.parts)
     return dataclasses.replace(spec, parts=parts)
 
 
@@ -402,6 +409,7 @@ class GraspPlaceTask(Task):
     PROBE_FORCE_N = 3.0
     SLIP_EVENT_TICKS = 10
     DROP_HEIGHT_M = 0.02
+    DROP_TICKS = 10
     LIFT_CLEARANCE_M = 0.05
     SLIP_SPEED_M_S = 0.005
 
@@ -451,8 +459,9 @@ class GraspPlaceTask(Task):
         max_force = (
             float(rng.uniform(*FRAGILE_FORCE_RANGE_N)) if fragile else spec.material.max_force_n
         )
-        self.condition = HiddenCondition(fragile, max_force)
-        self.spec = _variant(spec, fragile, max_force)
+        oily = float(rng.uniform(*OILY_FRICTION_SCALE)) if metal else 1.0
+        self.condition = HiddenCondition(fragile, max_force, oily)
+        self.spec = _variant(spec, self.condition)
         cfg = self.config
         xy = np.asarray(cfg.pick_centre_xy) + rng.uniform(
             -cfg.pick_half_size_m, cfg.pick_half_size_m, 2
@@ -477,7 +486,11 @@ class GraspPlaceTask(Task):
             cell.wind.reset(np.random.default_rng([seed, 2]))
             cell.wind.expose(obj.body_id)
         if cell.obstacle is not None:
-            cell.obstacle.reset(cell.t0_s, np.random.default_rng([seed, 3]))
+            cell.obstacle.reset(
+                cell.t0_s,
+                np.random.default_rng([seed, 3]),
+                keep_clear_xy=((float(xy[0]), float(xy[1])), self.target_xy),
+            )
         self.estimator = PoseEstimator(
             cell.world, np.random.default_rng([seed, 1]), cell.estimator_config
         )
@@ -488,6 +501,7 @@ class GraspPlaceTask(Task):
         self._info = {}
         self._lifted = False
         self._dropped = False
+        self._untouched_ticks = 0
         self._slip_ticks = 0
         self._slip_event = False
         self._progress = 0.0
@@ -526,6 +540,11 @@ class GraspPlaceTask(Task):
         out = np.concatenate([est.as_vector(), self.target_xy, geo])
         return np.nan_to_num(out, nan=0.0).astype(np.float32)
 
+    @property
+    def probes_done(self) -> int:
+        """Probe options run this episode (the agent's own history, not privileged)."""
+        return self._probes
+
     def done(self) -> bool:
         return self._done
 
@@ -553,10 +572,12 @@ class GraspPlaceTask(Task):
         if bottom > TABLE_TOP_Z_M + self.LIFT_CLEARANCE_M and touching:
             self._lifted = True
         holding = cell.robot.gripper_closing
+        # Dropped: lifted, the gripper still closed on it, yet no pad has touched it for a while
+        # and it lies low (a single tick without contact is a solver transient, not a drop).
+        self._untouched_ticks = 0 if touching or not holding else self._untouched_ticks + 1
         if (
             self._lifted
-            and holding
-            and not touching
+            and self._untouched_ticks >= self.DROP_TICKS
             and bottom < TABLE_TOP_Z_M + self.DROP_HEIGHT_M
         ):
             self._dropped = True

@@ -1,0 +1,130 @@
+"""Calibration agents of every task (DESIGN §5): they bound what the learners must reach.
+
+* ``oracle`` — privileged: reads true friction, mass, damage force and poses through
+  :meth:`~tdhl.tasks.base.Task.privileged` (an upper bound, never a learner's input);
+* ``scripted`` — the classical controller: hand-set tactile thresholds on the observation;
+* ``random`` — uniform over the options admissible now (uniform over all options would mostly
+  measure how often an inadmissible index is drawn);
+* ``fixed:<option>`` — the same option at every decision where it is admissible, and the phase's
+  non-strategic default (e.g. ``transport`` once the object is held) elsewhere. If one such agent
+  solves the task, the high-level decision is not real.
+
+All follow the :class:`~tdhl.agents.base.Agent` protocol; they need the env (``env.unwrapped``
+is a :class:`~tdhl.envs.core.OptionEnv`) because the oracle and the phase defaults live in the
+task. ``learn`` does nothing; ``save``/``load`` keep the agent's name.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tdhl.envs.core import OptionEnv
+from tdhl.tasks.base import Task, TaskError
+
+CALIBRATION_ALGOS = ("oracle", "scripted", "random", "fixed:<option>")
+
+
+def _task_of(env: Any) -> tuple[OptionEnv, Task]:
+    base = getattr(env, "unwrapped", env)
+    if not isinstance(base, OptionEnv):
+        raise TypeError(f"calibration agents need an option-level tdhl env, got {type(base)}")
+    return base, base.task
+
+
+def _policies(task: Task) -> Any:
+    return importlib.import_module(f"tdhl.agents.policies.{task.name}")
+
+
+class CalibrationAgent:
+    """Common part: bound to one env, predicts an option index."""
+
+    algo = "calibration"
+
+    def __init__(self, env: Any, seed: int = 0) -> None:
+        self.env, self.task = _task_of(env)
+        self.seed = seed
+        self.rng = np.random.default_rng(seed)
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        raise NotImplementedError
+
+    def predict(
+        self, obs: dict[str, Any], state: Any = None, deterministic: bool = True
+    ) -> tuple[int, Any]:
+        """SB3-style: (action, state)."""
+        return self.task.option_index(self.choose(obs)), state
+
+    def learn(self, total_steps: int = 0) -> CalibrationAgent:
+        return self
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".tmp")
+        with os.fdopen(fd, "w") as fh:
+            json.dump({"algo": self.algo, "seed": self.seed}, fh)
+        os.replace(tmp, out)
+        return out
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], env: Any) -> CalibrationAgent:
+        data = json.loads(Path(path).read_text())
+        return make_calibration_agent(str(data["algo"]), env, int(data.get("seed", 0)))
+
+
+class OracleAgent(CalibrationAgent):
+    algo = "oracle"
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        return str(_policies(self.task).oracle_choice(self.task))
+
+
+class ScriptedAgent(CalibrationAgent):
+    algo = "scripted"
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        return str(_policies(self.task).scripted_choice(self.task, obs))
+
+
+class RandomAgent(CalibrationAgent):
+    algo = "random"
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        allowed = np.flatnonzero(self.task.admissible())
+        if allowed.size == 0:  # pragma: no cover - every phase has an option
+            allowed = np.arange(len(self.task.options))
+        return self.task.option_names[int(self.rng.choice(allowed))]
+
+
+class FixedAgent(CalibrationAgent):
+    def __init__(self, env: Any, option: str, seed: int = 0) -> None:
+        super().__init__(env, seed)
+        self.option = option
+        self.task.option_index(option)  # raises naming the known options
+        self.algo = f"fixed:{option}"
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        index = self.task.option_index(self.option)
+        if self.task.admissible()[index]:
+            return self.option
+        return self.task.phase_defaults[self.task.phase]
+
+
+def make_calibration_agent(algo: str, env: Any, seed: int = 0) -> CalibrationAgent:
+    """``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>`` bound to ``env``."""
+    if algo == "oracle":
+        return OracleAgent(env, seed)
+    if algo == "scripted":
+        return ScriptedAgent(env, seed)
+    if algo == "random":
+        return RandomAgent(env, seed)
+    if algo.startswith("fixed:"):
+        return FixedAgent(env, algo.split(":", 1)[1], seed)
+    raise TaskError(f"unknown calibration algo {algo!r}; known: {', '.join(CALIBRATION_ALGOS)}")

@@ -1,0 +1,85 @@
+"""Speed of the flat environment (issue 4): ``flat_env_steps_per_s`` and
+``flat_env_physics_ratio``.
+
+The flat GraspPlace env (default disturbances: wind, obstacle, 20 dB sensor noise; every sensor
+and the features on) is driven by a simple scripted flat controller that reaches the object,
+closes, lifts, carries and opens, so the run mixes free-space motion and contact as a learner's
+rollouts do. ``flat_env_steps_per_s`` is control steps per wall second. For the ratio, the time
+spent inside ``stepSimulation`` is measured during the same run: physics steps per wall second of
+the whole env divided by physics steps per second of ``stepSimulation`` alone, on the very same
+states (so it is the fraction of the wall time that is physics; 1.0 would be zero overhead).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def _driver(obs: dict[str, NDArray[np.float32]], t_s: float) -> NDArray[np.float32]:
+    """A flat pick-and-carry controller on the observation (estimate and proprioception)."""
+    est = obs["estimate"]
+    tcp = obs["proprio"][12:15]
+    obj = est[:3]
+    target = np.array([est[8], est[9], obj[2] + 0.15])
+    phase = int(t_s // 2.5) % 4
+    if phase == 0:
+        goal, grip = np.array([obj[0], obj[1], obj[2] + 0.1]), -1.0
+    elif phase == 1:
+        goal, grip = np.array([obj[0], obj[1], obj[2]]), -1.0 if t_s % 2.5 < 1.5 else 0.3
+    elif phase == 2:
+        goal, grip = np.array([obj[0], obj[1], obj[2] + 0.15]), 0.3
+    else:
+        goal, grip = target, 0.3
+    v = np.clip((goal - tcp) * 8.0, -1.0, 1.0)
+    return np.array([v[0], v[1], v[2], 0.0, grip], dtype=np.float32)
+
+
+def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
+    """Drive the flat env for ``steps`` control steps; rates and the physics-time fraction."""
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401  (registers the ids)
+
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="default")
+    world = env.unwrapped.task.cell.world  # type: ignore[attr-defined]
+    raw = world.client.stepSimulation
+    physics_s = [0.0]
+    calls = [0]
+    clock = time.perf_counter
+
+    def timed_step() -> Any:
+        t0 = clock()
+        out = raw()
+        physics_s[0] += clock() - t0
+        calls[0] += 1
+        return out
+
+    try:
+        obs, _ = env.reset(seed=seed)
+        for _ in range(20):  # warm-up: numba loads, first contacts
+            obs, *_ = env.step(np.zeros(5, dtype=np.float32))
+        obs, _ = env.reset(seed=seed)
+        world.client.stepSimulation = timed_step
+        t_ep = 0.0
+        wall0 = clock()
+        for _ in range(steps):
+            obs, _, terminated, truncated, _ = env.step(_driver(obs, t_ep))
+            t_ep += 0.01
+            if terminated or truncated:
+                obs, _ = env.reset()
+                t_ep = 0.0
+        wall = clock() - wall0
+        physics_steps = calls[0]
+    finally:
+        world.client.stepSimulation = raw
+        env.close()
+    return {
+        "flat_env_steps_per_s": steps / wall,
+        "flat_env_physics_ratio": physics_s[0] / wall,
+        "flat_env_physics_steps": physics_steps,
+        "flat_env_bare_physics_steps_per_s": physics_steps / physics_s[0],
+    }

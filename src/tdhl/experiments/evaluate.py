@@ -1,0 +1,191 @@
+"""Evaluation: run an agent on a task for N seeded trials, in parallel worker processes, and
+summarise the metrics of DESIGN §4.5 with 95 % confidence intervals.
+
+Trial ``i`` of a run with seed ``S`` resets its env with ``seed = S * 1_000_003 + i``, so a trial's
+episode does not depend on how trials are spread over workers. Each worker builds one env (one
+PyBullet server, one core: thread caps are set before numpy/torch spin up pools) and runs its
+share of trials; results come back as plain dicts.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+SEED_STRIDE = 1_000_003
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What to evaluate."""
+
+    algo: str
+    """``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>``."""
+    task: str
+    """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
+    trials: int = 100
+    """Number of episodes."""
+    seed: int = 0
+    """Base seed of the trials."""
+    objects: str | None = None
+    """User catalog file (``--objects``)."""
+    object_set: str | None = None
+    """Catalog tag of the objects (``--object-set``)."""
+    disturbance: str = "default"
+    """``none`` | ``default`` | ``stress``."""
+    lighting: str = "normal"
+    """``normal`` | ``dim`` | ``dark``."""
+    noise_snr_db: float | str | None = "auto"
+    """Sensor SNR (dB), None for no noise, ``auto`` per level."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
+            raise ValueError(f"EvalConfig.trials must be an integer >= 1, got {self.trials!r}")
+
+
+def _cap_threads() -> None:
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
+def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any]]:
+    """Run the given trial indices in this process; one record per episode."""
+    _cap_threads()
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401  (registers the env ids in this process)
+    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.envs.registration import TASK_ENV_NAMES
+
+    if config.task not in TASK_ENV_NAMES:
+        raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    env = gym.make(
+        f"tdhl/{TASK_ENV_NAMES[config.task]}-v0",
+        object_set=config.object_set,
+        objects=config.objects,
+        disturbance=config.disturbance,
+        lighting=config.lighting,
+        noise_snr_db=config.noise_snr_db,
+    )
+    records = []
+    try:
+        agent = make_calibration_agent(config.algo, env, seed=config.seed)
+        for i in indices:
+            wall0 = time.perf_counter()
+            obs, _ = env.reset(seed=config.seed * SEED_STRIDE + int(i))
+            ticks = 0
+            options: list[str] = []
+            total = 0.0
+            info: dict[str, Any] = {}
+            terminated = truncated = False
+            while not (terminated or truncated):
+                action, _ = agent.predict(obs, deterministic=True)
+                obs, reward, terminated, truncated, info = env.step(action)
+                ticks += int(info["low_level_steps"])
+                options.append(str(info["option"]))
+                total += float(reward)
+            rec = {k: v for k, v in info.items() if _plain(v)}
+            rec.update(
+                trial=int(i),
+                low_level_steps=ticks,
+                options=options,
+                episode_reward=total,
+                truncated=bool(truncated and not terminated),
+                wall_s=time.perf_counter() - wall0,
+            )
+            if truncated and not terminated:
+                rec.update(success=False, reason="step limit")
+            records.append(rec)
+    finally:
+        env.close()
+    return records
+
+
+def _plain(value: Any) -> bool:
+    return isinstance(value, (bool, int, float, str)) or value is None
+
+
+def _run_chunk(args: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
+    return run_trials(*args)
+
+
+def wilson_ci95(successes: int, n: int) -> tuple[float, float]:
+    """Wilson score interval of a proportion (95 %)."""
+    if n == 0:
+        return (0.0, 1.0)
+    z = 1.959963984540054
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
+    """(mean, half-width of the normal-approximation 95 % interval)."""
+    arr = np.asarray([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    if arr.size == 0:
+        return (float("nan"), float("nan"))
+    half = 1.96 * float(arr.std(ddof=1)) / math.sqrt(arr.size) if arr.size > 1 else 0.0
+    return (float(arr.mean()), half)
+
+
+def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) -> dict[str, Any]:
+    """The DESIGN §4.5 summary: success rate with its Wilson CI, means with 95 % CIs."""
+    n = len(records)
+    wins = sum(1 for r in records if r.get("success"))
+    out: dict[str, Any] = {**asdict(config)}
+    out["success_rate"] = wins / n if n else 0.0
+    out["success_ci95"] = list(wilson_ci95(wins, n))
+    for key, field in (
+        ("mean_time_s", "time_s"),
+        ("mean_energy_j", "energy_j"),
+        ("force_std_n", "grip_force_std_n"),
+        ("quality", "quality"),
+        ("peak_force_n", "peak_force_n"),
+        ("slip_events", "slip_events"),
+        ("error_m", "error_m"),
+        ("low_level_steps", "low_level_steps"),
+    ):
+        mean, half = mean_ci95([float(r[field]) for r in records if field in r])
+        out[key] = mean
+        out[f"{key}_ci95"] = half
+    succ_times = [float(r["time_s"]) for r in records if r.get("success") and "time_s" in r]
+    out["mean_time_success_s"] = mean_ci95(succ_times)[0] if succ_times else None
+    failures = Counter(
+        str(r.get("reason", "?")).split(";")[0] for r in records if not r.get("success")
+    )
+    out["failure_reasons"] = dict(failures.most_common())
+    out["trials"] = n
+    out["wall_s"] = wall_s
+    return out
+
+
+def evaluate(
+    config: EvalConfig, workers: int | None = None, return_records: bool = False
+) -> dict[str, Any]:
+    """Run ``config.trials`` episodes over ``workers`` processes (default: all cores)."""
+    n_workers = max(1, min(workers or os.cpu_count() or 1, config.trials))
+    indices = list(range(config.trials))
+    wall0 = time.perf_counter()
+    if n_workers == 1:
+        records = run_trials(config, indices)
+    else:
+        chunks = [(config, indices[k::n_workers]) for k in range(n_workers)]
+        ctx = mp.get_context("spawn")
+        with ctx.Pool(n_workers) as pool:
+            parts = pool.map(_run_chunk, chunks)
+        records = sorted((r for part in parts for r in part), key=lambda r: int(r["trial"]))
+    out = summarise(config, records, time.perf_counter() - wall0)
+    out["workers"] = n_workers
+    if return_records:
+        out["records"] = records
+    return out
