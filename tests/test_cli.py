@@ -34,6 +34,26 @@ def test_bench_prints_one_json_object() -> None:
         assert result[key] > 0
     # The analytic pad frame is the cheap one (issue 3 asks for >= 6x below TinyRenderer).
     assert result["tinyrenderer_pad_frame_us"] > 3 * result["pad_frame_us"]
+    # Issue 4: the flat env's speed and its physics-time fraction (a fraction: in (0, 1)).
+    assert result["flat_env_steps_per_s"] > 0
+    assert 0.0 < result["flat_env_physics_ratio"] < 1.0
+
+
+def test_record_writes_a_gif_of_an_episode(tmp_path: Path) -> None:
+    import imageio.v3 as iio
+
+    out = tmp_path / "episode.gif"
+    proc = _tdhl(
+        "record", "--task", "grasp_place", "--algo", "fixed:grasp_power_firm", "--seed", "0",
+        "--disturbance", "none", "--fps", "5", "--out", str(out), "--json",
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] >= 5  # the episode's motion, not just its ends
+    assert frames.shape[2] > frames.shape[1]  # scene plus the two pressure maps beside it
+    assert result["frames"] >= frames.shape[0]
+    assert not list(tmp_path.glob("*.tmp*"))
 
 
 def test_probe_writes_the_npz_contract(tmp_path: Path) -> None:

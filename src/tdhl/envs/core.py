@@ -33,7 +33,7 @@ def _box(n: int) -> spaces.Box:
 
 
 class _TdhlEnv(gym.Env[ObsDict, Any]):
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012 (gym's API)
     touch_memory: ClassVar[bool] = False
 
     def __init__(
@@ -79,7 +79,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         }
         if raw_pressure:
             obs["pressure"] = spaces.Box(0.0, OBS_BOUND, shape=(2 * 32 * 32,), dtype=np.float32)
-        self.observation_space = spaces.Dict(obs)
+        self.observation_space = spaces.Dict(obs)  # type: ignore[assignment]
         self._closed = False
         self._needs_reset = True
 
@@ -109,7 +109,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         if self.task.done():
             info.update(self.task.episode_info())
 
-    def render(self) -> NDArray[np.uint8] | None:  # type: ignore[override]
+    def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":
             return None
         from tdhl.experiments.record import compose_frame

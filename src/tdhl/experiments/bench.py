@@ -12,6 +12,11 @@ analytic), ``raytest_pad_frame_us`` / ``tinyrenderer_pad_frame_us`` (the same fr
 holding a 40 mm cube that covers both pads) with the ``physics_tick_us`` of those steps and
 their ratio; the same three with ``_sphere`` for a 20 mm sphere (light contact: cheap physics);
 ``loop_*`` the cost of one full control tick (LAEL, physics + suite, read, features) in free space.
+
+Keys (issue 4, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (control steps per
+wall second of the flat GraspPlace env, default disturbances, all sensors and features on) and
+``flat_env_physics_ratio`` (the fraction of that wall time spent in ``stepSimulation``, i.e.
+physics steps per wall second divided by bare physics steps per second on the same states).
 """
 
 from __future__ import annotations
@@ -136,12 +141,14 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     ik_dls_err = solve_ik(target, q).position_error_m
     tick = median_us(controller.tick, 200)
     world.close()
+    from tdhl.experiments.env_bench import flat_env_timings
     from tdhl.experiments.tactile_bench import (
         control_loop_timings,
         pad_frame_timings,
         tactile_tick_timings,
     )
 
+    flat = flat_env_timings(steps=300 if quick else 1500)
     sphere = tactile_tick_timings(quick, object_name="brass_sphere_20")
     tactile = {
         **pad_frame_timings(quick),
@@ -160,6 +167,9 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "ik_pybullet_error_m": ik_pb_err,
         "lael_tick_us": round(tick, 1),
         **{k: round(v, 3 if "over" in k else 1) for k, v in tactile.items()},
+        "flat_env_steps_per_s": round(flat["flat_env_steps_per_s"], 1),
+        "flat_env_physics_ratio": round(flat["flat_env_physics_ratio"], 3),
+        "flat_env_bare_physics_steps_per_s": round(flat["flat_env_bare_physics_steps_per_s"], 1),
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
         "pybullet_api": pybullet.getAPIVersion(),

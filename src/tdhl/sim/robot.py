@@ -96,6 +96,9 @@ class Robot:
         self._torque_limit = np.asarray(JOINT_TORQUE_LIMIT_NM)
         self._speed_limit = np.asarray(JOINT_SPEED_LIMIT_RAD_S)
         self._ff_torque = np.zeros(6)
+        self._ff_version = 0
+        self._js_key: tuple[int, int] | None = None
+        self._js: tuple[Array, Array, Array] = (np.zeros(6), np.zeros(6), np.zeros(6))
         self._ff_list = [0.0] * 6
         self._ff_limit = 0.8 * self._torque_limit
         self._velocity_gains = [self.config.arm_velocity_gain] * 6
@@ -142,6 +145,7 @@ class Robot:
     def reset(self, q: Array | None = None, opening_m: float = 2 * FINGER_TRAVEL_M) -> None:
         """Re-pose joints (arm at ``q`` or home, gripper at ``opening_m``) with zero velocity."""
         q_arr = np.asarray(self.config.home_q_rad if q is None else q, dtype=float)
+        self._js_key = None  # joints are re-posed without a physics step
         c = self._c
         for j, angle in zip(self.arm_joints, q_arr, strict=True):
             c.resetJointState(self.id, j, float(angle), 0.0)
@@ -154,12 +158,22 @@ class Robot:
 
     # -- proprioception ------------------------------------------------------------------------
     def joint_state(self) -> tuple[Array, Array, Array]:
-        """Arm joint positions (rad), velocities (rad/s) and applied motor torques (N·m)."""
-        states = self._c.getJointStates(self.id, self.arm_joints)
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
-        tau = np.array([s[3] for s in states]) + self._ff_torque
-        return q, qd, tau
+        """Arm joint positions (rad), velocities (rad/s) and applied motor torques (N·m).
+
+        Read once per simulation state (the LAEL, the task's bookkeeping and the observation all
+        ask within one control tick); callers get copies.
+        """
+        key = (self.world.version, self._ff_version)
+        if key != self._js_key:
+            states = self._c.getJointStates(self.id, self.arm_joints)
+            self._js = (
+                np.array([s[0] for s in states]),
+                np.array([s[1] for s in states]),
+                np.array([s[3] for s in states]) + self._ff_torque,
+            )
+            self._js_key = key
+        q, qd, tau = self._js
+        return q.copy(), qd.copy(), tau.copy()
 
     def finger_positions(self) -> Array:
         """Finger joint values (m): distance of each pad face from the gripper centre plane."""
@@ -219,6 +233,7 @@ class Robot:
             ff = np.clip(ff, -self._ff_limit, self._ff_limit)
         self._ff_torque = ff
         self._ff_list = ff.tolist()
+        self._ff_version += 1
         # The per-physics-step hook exists only while there is a torque to apply.
         if ff.any() != self._ff_hooked:
             if self._ff_hooked:

@@ -68,6 +68,7 @@ class World:
         self._bodies: dict[str, int] = {}
         self._hooks: list[tuple[str, PhysicsHook]] = []
         self._step_count = 0
+        self._version = 0
         self._closed = False
         self._configure()
 
@@ -101,6 +102,12 @@ class World:
         return self._step_count
 
     @property
+    def version(self) -> int:
+        """Changes whenever the simulation state may have changed (a step, a restore): readers
+        that cache state per physics step key on it."""
+        return self._version
+
+    @property
     def time_s(self) -> float:
         """Simulated time (s)."""
         return self._step_count * self.dt_s
@@ -119,6 +126,7 @@ class World:
             for _ in range(n):
                 step_simulation()
             self._step_count += n
+        self._version += 1
 
     def add_hook(self, name: str, hook: PhysicsHook) -> None:
         """Register ``hook(world)`` to run before every physics step (replaces one of that name)."""
@@ -174,6 +182,7 @@ class World:
     def restore_state(self, state_id: int, step_count: int | None = None) -> None:
         """Restore a snapshot from :meth:`save_state` (same set of bodies required)."""
         self.client.restoreState(stateId=state_id)
+        self._version += 1
         if step_count is not None:
             self._step_count = step_count
 

@@ -25,7 +25,7 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -291,7 +291,7 @@ class TaskCell:
 
     # -- grip ----------------------------------------------------------------------------------
     def grip(self, force_n: float, cap_n: float | None = None, speed_m_s: float = 0.08) -> None:
-        """Close with ``force_n``; with ``cap_n`` the slip loop (eq. 7) may raise it up to the cap."""
+        """Close with ``force_n``; with ``cap_n`` the slip loop (eq. 7) may raise it to the cap."""
         self.robot.grip(force_n, speed_m_s=speed_m_s)
         self._force_target_n = float(np.clip(force_n, GRIP_FORCE_MIN_N, GRIP_FORCE_MAX_N))
         if cap_n is not None:
@@ -350,8 +350,9 @@ class TaskCell:
         frame = self.suite.read(self.world)
         self.frame = frame
         vec = self.features.update(frame).as_vector()
-        np.clip(vec, -1e6, 1e6, out=vec)
-        self.tactile = np.nan_to_num(vec, nan=0.0).astype(np.float32)
+        if not np.isfinite(vec).all():
+            vec = np.nan_to_num(vec, nan=0.0, posinf=1e6, neginf=-1e6)
+        self.tactile = vec.astype(np.float32)
         # Touch memory: the features of the latest tick on which both arrays sensed a load (the
         # sensor's own reading, not ground truth), so a decision after a probe still sees it.
         if float(frame.pressure[0].sum()) > self.TOUCH_N and float(frame.pressure[1].sum()) > (
@@ -404,7 +405,9 @@ class TaskCell:
                 ],
             ]
         )
-        return np.nan_to_num(out, nan=0.0).astype(np.float32)
+        if not np.isfinite(out).all():
+            out = np.nan_to_num(out, nan=0.0)
+        return out.astype(np.float32)
 
     # -- checks --------------------------------------------------------------------------------
     def check_stable(self, body_ids: tuple[int, ...]) -> None:
@@ -510,7 +513,7 @@ class Task(ABC):
     def reward_weights(self) -> Any: ...
 
     # -- shared --------------------------------------------------------------------------------
-    phase_defaults: dict[str, str] = {}
+    phase_defaults: ClassVar[dict[str, str]] = {}
     """Phase → the option a ``fixed:<name>`` agent uses where ``name`` is not admissible (the
     phase's non-strategic default, e.g. transport once the object is held)."""
 
@@ -527,7 +530,8 @@ class Task(ABC):
             return self.option_names.index(name)
         except ValueError:
             raise TaskError(
-                f"unknown option {name!r} for task {self.name}; known: {', '.join(self.option_names)}"
+                f"unknown option {name!r} for task {self.name}; "
+                f"known: {', '.join(self.option_names)}"
             ) from None
 
     def admissible(self) -> NDArray[np.bool_]:
@@ -601,7 +605,7 @@ class Motions:
 
     def wait(self, duration_s: float, until: Callable[[], bool] | None = None) -> bool:
         """Hold still for ``duration_s`` (True early once ``until()``)."""
-        for _ in range(max(1, int(round(duration_s / self.cell.dt_s)))):
+        for _ in range(max(1, round(duration_s / self.cell.dt_s))):
             self.tick()
             if until is not None and until():
                 return True

@@ -19,12 +19,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
+from tdhl.control.kinematics import grasp_axis_yaw
 from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
@@ -44,7 +44,6 @@ from tdhl.tasks.base import (
     TaskError,
     TaskSettings,
     Unstable,
-    clamp_to_workspace,
     top_down,
 )
 from tdhl.tasks.metrics import EpisodeMetrics, MetricsRecorder
@@ -397,7 +396,7 @@ class GraspPlaceTask(Task):
     phases = ("pick", "held")
     default_object_set = "train"
     estimate_dim = 8 + 2 + len(GEOMETRY_CLASSES)
-    phase_defaults = {"pick": "grasp_power_medium", "held": "transport"}
+    phase_defaults: ClassVar[dict[str, str]] = {"pick": "grasp_power_medium", "held": "transport"}
 
     APPROACH_HEIGHT_M = 0.10
     LIFT_HEIGHT_M = 0.15
@@ -538,7 +537,8 @@ class GraspPlaceTask(Task):
         if est.geometry in GEOMETRY_CLASSES:
             geo[GEOMETRY_CLASSES.index(est.geometry)] = 1.0
         out = np.concatenate([est.as_vector(), self.target_xy, geo])
-        return np.nan_to_num(out, nan=0.0).astype(np.float32)
+        vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
+        return vec
 
     @property
     def probes_done(self) -> int:
@@ -775,7 +775,7 @@ class GraspPlaceTask(Task):
         return info
 
     def metrics_ticks(self) -> int:
-        return int(round(self.metrics.time_s / self._cell.dt_s))
+        return round(self.metrics.time_s / self._cell.dt_s)
 
     def _finish(self, aborted: str | None) -> None:
         self._info = self._judge(aborted)
