@@ -315,3 +315,19 @@ def test_wilson_interval_brackets_the_rate() -> None:
     assert lo < 0.95 < hi
     assert wilson_ci95(0, 10)[0] == pytest.approx(0.0, abs=1e-12)
     assert wilson_ci95(10, 10)[1] == pytest.approx(1.0)
+
+
+def test_dark_lighting_degrades_the_pose_estimate_only() -> None:
+    errors = {}
+    for lighting in ("normal", "dark"):
+        env = OptionEnv("grasp_place", disturbance="none", lighting=lighting)
+        try:
+            errs = []
+            for seed in range(8):
+                obs, _ = env.reset(seed=seed)
+                truth = env.task.privileged()["position_m"]
+                errs.append(float(np.linalg.norm(obs["estimate"][:2] - truth[:2])))
+            errors[lighting] = float(np.mean(errs))
+        finally:
+            env.close()
+    assert errors["dark"] > 3 * errors["normal"]
