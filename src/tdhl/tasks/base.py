@@ -410,8 +410,15 @@ class TaskCell:
         return out.astype(np.float32)
 
     # -- checks --------------------------------------------------------------------------------
+    def off_table(self, body_id: int) -> bool:
+        """The body fell below the table top (pushed or blown off its edge: a failure, not a
+        numerical problem)."""
+        pos, _ = self.world.client.getBasePositionAndOrientation(body_id)
+        return bool(pos[2] < TABLE_TOP_Z_M - 0.05)
+
     def check_stable(self, body_ids: tuple[int, ...]) -> None:
-        """Raise :class:`Unstable` on NaN joint states or a body flung out of the scene."""
+        """Raise :class:`Unstable` on non-finite states or a body moving faster than 20 m/s
+        (what a solver blow-up looks like; nothing in these tasks moves that fast)."""
         q, qd, _ = self.robot.joint_state()
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             raise Unstable("robot joint state is not finite")
@@ -421,8 +428,6 @@ class TaskCell:
             lin, _ = c.getBaseVelocity(body)
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(lin))):
                 raise Unstable(f"body {body} state is not finite")
-            if abs(pos[0]) > 3 or abs(pos[1]) > 3 or not -1.0 < pos[2] < 3.0:
-                raise Unstable(f"body {body} left the scene at {tuple(round(p, 2) for p in pos)}")
             if float(np.linalg.norm(lin)) > 20.0:
                 raise Unstable(f"body {body} moves at {float(np.linalg.norm(lin)):.0f} m/s")
 

@@ -617,6 +617,8 @@ class GraspPlaceTask(Task):
                 cell.check_stable((self._obj.body_id,))
             except Unstable as exc:
                 raise OptionAbort("failed", f"unstable: {exc}") from None
+            if cell.off_table(self._obj.body_id):
+                raise OptionAbort("failed", "fell off the table")
 
     # -- options -------------------------------------------------------------------------------
     def _grasp_geometry(self, style: str) -> tuple[float, float, float, Array]:
