@@ -563,3 +563,57 @@ def test_compiled_time_features_match_the_numpy_reference() -> None:
         np.testing.assert_allclose(
             time_features(x, 0.001), time_features_reference(x, 0.001), rtol=1e-12, atol=1e-12
         )
+
+
+def test_compiled_rfft_matches_numpy() -> None:
+    from tdhl.features.signal import compiled_rfft, rfft_plan
+
+    rng = np.random.default_rng(4)
+    # Even and odd lengths, every unrolled radix (2, 3, 4, 5), a prime (generic radix), n < 4.
+    for n in (1, 2, 3, 4, 6, 8, 15, 35, 49, 97, 120, 194, 200, 256):
+        x = rng.normal(3.0, 1.0, (3, n))
+        ref = np.fft.rfft(x, axis=-1)
+        np.testing.assert_allclose(compiled_rfft(x), ref, rtol=0, atol=1e-13 * np.abs(ref).max())
+    assert rfft_plan(200)[0].tolist() == [4, 5, 5]  # 200 real samples = 100 complex
+
+
+def test_compiled_extractor_matches_the_numpy_reference() -> None:
+    """The compiled tick (one kernel call) against the step-by-step numpy reference, frame by
+    frame over seeded synthetic grasps: float64 vectors within 1e-9 relative (1e-12 absolute
+    for entries that are rounding noise, e.g. the band energy of a constant signal), through a
+    reset, for several configurations (odd window, one and three pads, modality subsets)."""
+    from tdhl.features.modalities import ReferenceFeatureExtractor
+
+    odd = FeatureConfig(
+        window_ticks=7,
+        samples_per_tick=5,  # a 35-sample window: the odd-length FFT path
+        filter_order=3,
+        film_cutoff_hz=150.0,
+        vibration_cutoff_hz=200.0,
+        bands_hz=((0.0, 60.0), (60.0, 250.0)),
+        min_frequency_hz=20.0,
+    )
+    cases = [
+        (FeatureConfig(), 2, Scenario(), 10),
+        (FeatureConfig(contact_threshold_n=0.1), 2, Scenario(noise=0.3, contact_from_tick=0), 10),
+        (odd, 1, Scenario(tone_hz=90.0), 5),
+        (FeatureConfig(modalities=("texture", "temperature")), 2, Scenario(noise=2.0), 10),
+        (FeatureConfig(modalities=("temperature",)), 3, Scenario(), 10),
+    ]
+    for cfg, n_pads, sc, k in cases:
+        frames = _frames(60, sc, n_pads=n_pads, k=k, seed=5)
+        fast = TactileFeatureExtractor(cfg, n_pads)
+        ref = ReferenceFeatureExtractor(cfg, n_pads)
+        for _ in range(2):
+            for tick, frame in enumerate(frames):
+                got = fast._compute(frame).copy()
+                want = ref._compute(frame)
+                np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12, err_msg=f"{tick}")
+            fast.reset()
+            ref.reset()
+        # The public path: same layout, float32.
+        a, b = _run(fast, frames)[-1], _run(ref, frames)[-1]
+        assert a.dims == b.dims == TactileFeatureExtractor.dims(cfg, n_pads)
+        for m in MODALITIES:
+            assert getattr(a, m).dtype == np.float32
+            np.testing.assert_allclose(getattr(a, m), getattr(b, m), rtol=1e-6, atol=1e-9)

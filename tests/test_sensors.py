@@ -18,6 +18,7 @@ from tdhl.experiments.tactile_bench import (
 from tdhl.features.signal import dominant_frequency_hz
 from tdhl.sensors import _kernels as kn
 from tdhl.sensors.calibration import generate_calibration, load_calibration
+from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.grid import TAXEL_AREA_M2, TAXEL_PITCH_M, taxel_coords_1d
 from tdhl.sensors.noise import measured_snr_db
 from tdhl.sensors.pressure import (
@@ -485,3 +486,147 @@ def test_channel_specs_match_the_frames() -> None:
         for name in ("pressure", "film", "vibration", "temperature"):
             assert getattr(frame, name).shape == specs[name].shape, name
         assert specs["film"].rate_hz == 1000.0 and specs["pressure"].rate_hz == 100.0
+
+
+# -- the per-tick fast path against values recorded before it ---------------------------------
+_DIGEST_FIELDS = ("pressure", "voltage", "film", "vibration", "t_film_s", "temperature")
+
+
+def _frame_digest(frames: list[TactileFrame]) -> dict[str, tuple[float, float]]:
+    """Per channel: Σ_t (t+1)·Σ(values of tick t) (order-sensitive) and the sum of squares."""
+    weights = np.arange(1, len(frames) + 1)
+    out = {}
+    for name in (*_DIGEST_FIELDS, "slip_trace"):
+        sums = np.array([float(np.sum(getattr(f, name))) for f in frames])
+        squares = sum(float(np.sum(np.square(getattr(f, name)))) for f in frames)
+        out[name] = (float(weights @ sums), squares)
+    for name in ("t_s", "t_pressure_s", "t_temperature_s", "slip"):
+        vals = np.array([getattr(f, name) for f in frames])
+        out[name] = (float(weights @ vals), float(vals @ vals))
+    for name in ("normal_force_trace_n", "slip_speed_trace_m_s"):
+        sums = np.array([float(np.sum(getattr(f.truth, name))) for f in frames])
+        out[name] = (float(weights @ sums), float(sums @ sums))
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded_scenes() -> tuple[list[TactileFrame], list[TactileFrame]]:
+    """Frames of two short scenes at 20 dB SNR: a probe that presses and then slides (one pad),
+    and the gripper holding a cube that it loosens and then lets go (two pads; the pads unload),
+    with reads of 1.5 and 0.5 blocks in between."""
+    from tdhl.sensors.probe import ProbeBench
+
+    cfg = SuiteConfig(noise_snr_db=20.0)
+    with ProbeBench(CATALOG.get("nylon_capsule_20x50"), 5.0, config=cfg, seed=2) as bench:
+        probe_frames = [bench.tick() for _ in range(8)]
+        bench.slide(0.04)
+        probe_frames += [bench.tick() for _ in range(17)]
+    spec = CATALOG.get("pla_cube_50")
+    held = hold_object(spec)
+    try:
+        world, robot = held.world, held.robot
+        suite = TactileSuite.for_robot(world, robot, cfg, seed=3)
+        suite.attach(held.obj.body_id, spec)
+        grip_frames = []
+        for tick in range(36):
+            if tick == 8:
+                robot.set_grip_force(6.0)
+            if tick == 24:
+                robot.release()
+            world.step({30: 15, 31: 5}.get(tick, 10))
+            grip_frames.append(suite.read())
+    finally:
+        held.close()
+    return probe_frames, grip_frames
+
+
+# Computed with the suite as it was before the compiled block path (one list per step and
+# channel, per-block numpy conversions, copies at every read); the outputs must not change.
+_PROBE_DIGEST = {
+    "pressure": (1618.1904287817645, 2.7110652803840285),
+    "voltage": (1090.2517501831055, 1.2309775288403035),
+    "film": (16098.49, 5876.668600000001),
+    "vibration": (35.88999999999997, 20.844757),
+    "t_film_s": (534.625, 5.177125),
+    "temperature": (9053.56, 20755.287399999997),
+    "slip_trace": (6816.8950250644, 995.6143329694846),
+    "t_s": (55.25, 0.5525),
+    "t_pressure_s": (52.0, 0.48999999999999994),
+    "t_temperature_s": (52.0, 0.48999999999999994),
+    "slip": (682.7906769360005, 101.28319054271638),
+    "normal_force_trace_n": (16199.999999999985, 59999.99999999979),
+    "slip_speed_trace_m_s": (111.99999999999999, 2.56),
+}
+_GRIP_DIGEST = {
+    "pressure": (6919.763109887878, 29.750735839957585),
+    "voltage": (4601.5675643920895, 13.163958831040656),
+    "film": (65949.81999999999, 271746.69060000003),
+    "vibration": (-263.41400000000004, 3.643658),
+    "t_film_s": (8902.910000000002, 593.2512600000001),
+    "temperature": (37461.42, 59310.61740000001),
+    "slip_trace": (9.87283220440517, 0.5075296582889427),
+    "t_s": (894.815, 59.846725000000006),
+    "t_pressure_s": (888.3100000000001, 58.9391),
+    "t_temperature_s": (888.3100000000001, 58.9391),
+    "slip": (0.0, 0.0),
+    "normal_force_trace_n": (69598.2533734479, 5989805.38858452),
+    "slip_speed_trace_m_s": (0.00454642093304541, 9.000854449993085e-09),
+}
+
+
+def test_suite_frames_match_the_values_recorded_before_the_fast_path(
+    recorded_scenes: tuple[list[TactileFrame], list[TactileFrame]],
+) -> None:
+    # These pin the physics too: if a simulator change moves them, re-record both dicts with the
+    # suite of a commit known to be right (the sensor files unchanged) and check the diff.
+    probe_frames, grip_frames = recorded_scenes
+    for frames, want in ((probe_frames, _PROBE_DIGEST), (grip_frames, _GRIP_DIGEST)):
+        got = _frame_digest(frames)
+        assert got.keys() == want.keys()
+        for name, value in want.items():
+            np.testing.assert_allclose(got[name], value, rtol=1e-9, atol=1e-12, err_msg=name)
+    assert [f.film.shape[1] for f in grip_frames[29:33]] == [10, 15, 5, 10]
+
+
+def test_suite_frames_own_their_arrays() -> None:
+    """Frames hand out the suite's latest arrays without copying; later reads and samples must
+    not write into them, and writing into a frame must not reach the suite."""
+    spec = CATALOG.get("steel_cube_40")
+    held = hold_object(spec)
+    try:
+        suite = TactileSuite.for_robot(held.world, held.robot, SuiteConfig(noise_snr_db=20.0))
+        suite.attach(held.obj.body_id, spec)
+        held.world.step(10)
+        a = suite.read()
+        a_pressure, a_film = a.pressure.copy(), a.film.copy()
+        b = suite.read()  # no new sample in between: the same values, other arrays
+        np.testing.assert_array_equal(b.pressure, a.pressure)
+        assert not np.shares_memory(a.pressure, b.pressure)
+        assert not np.shares_memory(a.voltage, b.voltage)
+        a.pressure[:] = -7.0  # no reading: far beyond any noise
+        a.voltage[:] = -7.0
+        held.world.step(10)
+        c = suite.read()
+        np.testing.assert_array_equal(a.film, a_film)
+        assert c.pressure.min() > -1.0 and c.voltage.min() > -1.0
+        assert not np.shares_memory(c.pressure, a.pressure)
+        assert np.abs(c.pressure - a_pressure).max() < 0.5  # a steady hold, fresh noise
+    finally:
+        held.close()
+
+
+def test_extractor_on_suite_frames_matches_the_numpy_reference(
+    recorded_scenes: tuple[list[TactileFrame], list[TactileFrame]],
+) -> None:
+    from tdhl.features.modalities import ReferenceFeatureExtractor, TactileFeatureExtractor
+
+    probe_frames, grip_frames = recorded_scenes
+    for scene, n_pads in ((probe_frames, 1), (grip_frames, 2)):
+        fast = TactileFeatureExtractor(n_pads=n_pads)
+        ref = ReferenceFeatureExtractor(n_pads=n_pads)
+        whole_ticks = [f for f in scene if f.film.shape[1] == 10]
+        for tick, frame in enumerate(whole_ticks):
+            got = fast._compute(frame).copy()
+            np.testing.assert_allclose(
+                got, ref._compute(frame), rtol=1e-9, atol=1e-12, err_msg=f"tick {tick}"
+            )

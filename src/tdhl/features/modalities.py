@@ -58,7 +58,8 @@ Before the window has filled after :meth:`~TactileFeatureExtractor.reset`, the h
 as if the sensors had been steady: level channels (force, film, temperature, slip) with the first
 filtered sample, vibration with zeros. Inputs must be finite.
 
-This module depends on numpy and scipy only (no pybullet, no simulator).
+This module depends on numpy, scipy and numba (the compiled tick of
+:mod:`tdhl.features._kernels`) only: no pybullet, no simulator.
 """
 
 from __future__ import annotations
@@ -77,6 +78,7 @@ from tdhl.features.signal import (
     band_matrix,
     hann,
     rfft_freqs,
+    rfft_plan,
     spectral_bin_range,
     time_features,
 )
@@ -369,7 +371,7 @@ class ModalFeatures:
         return {m: int(getattr(self, m).shape[0]) for m in MODALITIES}
 
 
-_EMPTY: Vec32 = np.zeros(0, dtype=np.float32)
+_NO_FEATURES: Array = np.zeros(0)
 _NO_SPECTRUM: Array = np.zeros((0, 0))
 
 
@@ -377,8 +379,9 @@ class TactileFeatureExtractor:
     """Streaming extractor of ``F_p``, ``F_t``, ``F_T`` from :class:`TactileFrame` objects.
 
     Keeps low-pass filter states and rolling windows across calls of :meth:`update` (one per
-    control tick); :meth:`reset` at the start of each episode. Per-tick cost is about 0.2 ms for
-    two pads.
+    control tick); :meth:`reset` at the start of each episode. Each tick is one compiled call
+    (:func:`tdhl.features._kernels.extractor_tick`) instead of dozens of small numpy calls;
+    :class:`ReferenceFeatureExtractor` is the numpy reference it is tested against.
     """
 
     def __init__(self, config: FeatureConfig | None = None, n_pads: int = 2) -> None:
@@ -392,9 +395,9 @@ class TactileFeatureExtractor:
         k = cfg.samples_per_tick
         order = cfg.filter_order
         slow, fast = cfg.tick_rate_hz, cfg.fast_rate_hz
-        # Two filter banks, one call each per tick. Slow rows (tick rate): total force per pad,
-        # temperature drop (baseline − T) per pad, slip δ. Fast rows: film per pad, vibration per
-        # pad (vibration starts at rest, the level channels in their first sample's steady state).
+        # Two filter banks. Slow rows (tick rate): total force per pad, temperature drop
+        # (baseline − T) per pad, slip δ. Fast rows: film per pad, vibration per pad (vibration
+        # starts at rest, the level channels in their first sample's steady state).
         self._lp_slow = StreamingLowpass(
             [cfg.force_cutoff_hz] * p + [cfg.temperature_cutoff_hz] * p + [cfg.slip_cutoff_hz],
             slow,
@@ -423,7 +426,107 @@ class TactileFeatureExtractor:
         # Rolling windows: slow rows [force_p…, drop_p…, slip]; fast rows [film_p…, vib_p…].
         self._slow = np.zeros((2 * p + 1, w))
         self._fast = np.zeros((2 * p, n_fast))
+        # Where each enabled modality sits in the tick's vector (disabled: empty).
+        dims = self.dims(cfg, p)
+        self._slices: list[slice] = []
+        start = 0
+        for m in MODALITIES:
+            self._slices.append(slice(start, start + dims[m]))
+            start += dims[m]
+        self._out = np.zeros(start)
+        self._setup_kernel(dims)
         self._n_updates = 0
+
+    def _setup_kernel(self, dims: dict[str, int]) -> None:
+        """Pack constants, states and work space of :func:`_kernels.extractor_tick` into its
+        three buffers (one kernel argument each instead of dozens)."""
+        from tdhl.features import _kernels as kn
+
+        cfg = self.config
+        p = self.n_pads
+        k = cfg.samples_per_tick
+        w = cfg.window_ticks
+        n = w * k
+        n_bins = n // 2 + 1
+        rs, rf = 2 * p + 1, 2 * p
+        m = 2 * self._lp_slow.n_sections
+        n_b = len(cfg.bands_hz)
+        segments = {
+            kn.I_O_SCALARS: kn.N_SCALARS,
+            kn.I_O_COORDS: _COORDS.size,
+            kn.I_O_HANN: n,
+            kn.I_O_GAIN: n_bins,
+            kn.I_O_SLOPE: w,
+            kn.I_O_ZI_SLOW: rs * m,
+            kn.I_O_ZI_FAST: rf * m,
+            kn.I_O_MAT_SLOW: rs * (1 + m) ** 2,
+            kn.I_O_MAT_FAST: rf * (k + m) ** 2,
+            kn.I_O_Z_SLOW: rs * m,
+            kn.I_O_Z_FAST: rf * m,
+            kn.I_O_SB: rs * w,
+            kn.I_O_FB: rf * n,
+            kn.I_O_SUMS: p * 8,
+            kn.I_O_TF_SLOW: rs * 5,
+            kn.I_O_TF_FAST: rf * 5,
+            kn.I_O_POWER: rf * n_bins,
+            kn.I_O_BANDS: rf * n_b,
+            kn.I_O_Y_SLOW: rs,
+            kn.I_O_Y_FAST: rf * k,
+        }
+        factors, tw, tw_half = rfft_plan(n)
+        iprm = np.zeros(kn.I_BANDS + 2 * n_b + factors.size, dtype=np.int64)
+        offset = 0
+        for index, size in segments.items():
+            iprm[index] = offset
+            offset += size
+        buf = np.zeros(offset)
+
+        def seg(index: int) -> Array:
+            start = int(iprm[index])
+            out: Array = buf[start : start + segments[index]]
+            return out
+
+        scalars = seg(kn.I_O_SCALARS)
+        scalars[kn.F_THRESHOLD] = cfg.contact_threshold_n
+        scalars[kn.F_BASELINE] = cfg.baseline_temperature_c
+        scalars[kn.F_DT_SLOW] = 1.0 / cfg.tick_rate_hz
+        scalars[kn.F_DT_FAST] = 1.0 / cfg.fast_rate_hz
+        scalars[kn.F_RATE_UNIT] = cfg.rate_unit_s
+        scalars[kn.F_INV_REF] = 1.0 / cfg.energy_ref_n2
+        scalars[kn.F_VIB_FLOOR] = self._vib_floor
+        scalars[kn.F_PER_LOAD_MIN] = cfg.per_load_min_n
+        scalars[kn.F_DF_HZ] = self._df_hz
+        scalars[kn.F_TAXEL_AREA] = TAXEL_AREA_M2
+        seg(kn.I_O_COORDS)[:] = _COORDS
+        seg(kn.I_O_HANN)[:] = self._hann
+        seg(kn.I_O_GAIN)[:] = self._gain
+        seg(kn.I_O_SLOPE)[:] = self._slope_w
+        seg(kn.I_O_ZI_SLOW)[:] = np.broadcast_to(self._lp_slow._zi_steady, (rs, m // 2, 2)).ravel()
+        seg(kn.I_O_ZI_FAST)[:] = np.broadcast_to(self._lp_fast._zi_steady, (rf, m // 2, 2)).ravel()
+        seg(kn.I_O_MAT_SLOW)[:] = self._lp_slow._block_matrix(1).ravel()
+        seg(kn.I_O_MAT_FAST)[:] = self._lp_fast._block_matrix(k).ravel()
+        iprm[kn.I_P], iprm[kn.I_K], iprm[kn.I_W], iprm[kn.I_N] = p, k, w, n
+        iprm[kn.I_M], iprm[kn.I_NB] = m, n_b
+        iprm[kn.I_LO], iprm[kn.I_HI] = self._lo_bin, self._hi_bin
+        for index, (mod, sl) in zip(
+            (kn.I_OUT_P, kn.I_OUT_T, kn.I_OUT_TT),
+            zip(MODALITIES, self._slices, strict=True),
+            strict=True,
+        ):
+            iprm[index] = sl.start if dims[mod] else -1
+        for b in range(n_b):
+            bins = np.flatnonzero(self._bands[:, b])  # one contiguous run of bins per band
+            iprm[kn.I_BANDS + 2 * b], iprm[kn.I_BANDS + 2 * b + 1] = bins[0], bins[-1]
+        iprm[kn.I_N_FACTORS] = factors.size
+        iprm[kn.I_FACTORS] = kn.I_BANDS + 2 * n_b
+        iprm[kn.I_BANDS + 2 * n_b :] = factors
+        size = tw.size
+        cbuf = np.zeros(3 * size + 2 * n_bins, dtype=np.complex128)
+        cbuf[:size] = tw
+        cbuf[size : size + n_bins] = tw_half
+        self._buf, self._cbuf, self._iprm = buf, cbuf, iprm
+        self._state = buf[iprm[kn.I_O_Z_SLOW] : iprm[kn.I_O_SUMS]]  # filter states and windows
+        self._tick = kn.extractor_tick
 
     @staticmethod
     def feature_names(config: FeatureConfig | None = None, n_pads: int = 2) -> dict[str, list[str]]:
@@ -477,23 +580,56 @@ class TactileFeatureExtractor:
         self._lp_fast.reset()
         self._slow.fill(0.0)
         self._fast.fill(0.0)
+        self._state.fill(0.0)
         self._n_updates = 0
 
     def update(self, frame: TactileFrame) -> ModalFeatures:
         """Consume one control tick's frame and return that tick's features."""
+        p = self.n_pads
+        k = self.config.samples_per_tick
+        pressure, film, vib, temp = frame.pressure, frame.film, frame.vibration, frame.temperature
+        if pressure.shape != (p, TAXELS_PER_SIDE, TAXELS_PER_SIDE):
+            raise ValueError(f"frame.pressure must be ({p}, 32, 32), got {pressure.shape}")
+        if film.shape != (p, k) or vib.shape != (p, k):
+            raise ValueError(
+                f"frame.film and frame.vibration must be ({p}, {k}) (n_pads, samples_per_tick), "
+                f"got {film.shape} and {vib.shape}"
+            )
+        if temp.shape != (p,):
+            raise ValueError(f"frame.temperature must be ({p},), got {temp.shape}")
+        v = self._compute(frame).astype(np.float32)
+        s_p, s_t, s_tt = self._slices
+        return ModalFeatures(pressure=v[s_p], texture=v[s_t], temperature=v[s_tt])
+
+    def _compute(self, frame: TactileFrame) -> Array:
+        """The tick's features ``[F_p, F_t, F_T]`` (enabled ones, float64; a buffer reused by
+        the next call), advancing the filter states and windows."""
+        f64 = np.float64
+        self._tick(
+            np.ascontiguousarray(frame.pressure, dtype=f64),
+            np.ascontiguousarray(frame.film, dtype=f64),
+            np.ascontiguousarray(frame.vibration, dtype=f64),
+            np.ascontiguousarray(frame.temperature, dtype=f64),
+            float(frame.slip),
+            self._n_updates == 0,
+            self._buf,
+            self._cbuf,
+            self._iprm,
+            self._out,
+        )
+        self._n_updates += 1
+        return self._out
+
+
+class ReferenceFeatureExtractor(TactileFeatureExtractor):
+    """The numpy reference of :class:`TactileFeatureExtractor`: the same features, computed with
+    numpy calls step by step (``StreamingLowpass``, :func:`time_features`, ``numpy.fft.rfft``,
+    …), far slower. The tests check that both agree (to rounding: float64 within 1e-9)."""
+
+    def _compute(self, frame: TactileFrame) -> Array:
         cfg = self.config
         p = self.n_pads
         k = cfg.samples_per_tick
-        if frame.pressure.shape != (p, TAXELS_PER_SIDE, TAXELS_PER_SIDE):
-            raise ValueError(f"frame.pressure must be ({p}, 32, 32), got {frame.pressure.shape}")
-        if frame.film.shape != (p, k) or frame.vibration.shape != (p, k):
-            raise ValueError(
-                f"frame.film and frame.vibration must be ({p}, {k}) (n_pads, samples_per_tick), "
-                f"got {frame.film.shape} and {frame.vibration.shape}"
-            )
-        if frame.temperature.shape != (p,):
-            raise ValueError(f"frame.temperature must be ({p},), got {frame.temperature.shape}")
-
         stats = _contact_stats(frame.pressure, cfg.contact_threshold_n)  # P rows, SI
         slip_raw = float(frame.slip)
         slow_in = np.empty((2 * p + 1, 1))
@@ -529,10 +665,10 @@ class TactileFeatureExtractor:
             power = _power(fb, self._hann, self._gain)  # (2P, n_bins), N²
             bands = np.log1p((power @ self._bands) * (1.0 / cfg.energy_ref_n2))
 
-        f_p, f_t, f_tt = _EMPTY, _EMPTY, _EMPTY
+        f_p = f_t = f_tt = _NO_FEATURES
         if "pressure" in enabled:
             per = 20 + n_b
-            f_p = np.empty(p * per, dtype=np.float32)
+            f_p = np.empty(p * per)
             blk = f_p.reshape(p, per)
             blk[:, :10] = _scaled_geometry(stats)
             blk[:, 10:15] = tf_slow[:p]
@@ -541,7 +677,7 @@ class TactileFeatureExtractor:
         if "texture" in enabled:
             from tdhl.features import _kernels
 
-            f_t = np.empty(p * (9 + n_b) + 7, dtype=np.float32)
+            f_t = np.empty(p * (9 + n_b) + 7)
             # One compiled pass: time/band features, dominant frequency and tonality, tick RMS,
             # broadband vibration per newton of load (μ·s(v) up to a gain), δ statistics, and δ
             # per newton of load (δ ≈ μ F s(v) while sliding).
@@ -562,14 +698,14 @@ class TactileFeatureExtractor:
             )
         if "temperature" in enabled:
             drop = sb[p : 2 * p]
-            f_tt = np.empty(9 * p, dtype=np.float32)
+            f_tt = np.empty(9 * p)
             blk = f_tt.reshape(p, 9)
             blk[:, 0] = temp
             blk[:, 1] = cfg.baseline_temperature_c - tf_slow[p : 2 * p, 1]
             blk[:, 2] = drop[:, -1]
             blk[:, 3] = (drop @ self._slope_w) * -cfg.rate_unit_s
             blk[:, 4:] = tf_slow[p : 2 * p]
-        return ModalFeatures(pressure=f_p, texture=f_t, temperature=f_tt)
+        return np.concatenate((f_p, f_t, f_tt))
 
 
 def modality_slices(dims: dict[str, int]) -> dict[str, slice]:

@@ -365,3 +365,49 @@ def peak_from_power(p: Array, lo_bin: int, hi_bin: int, df_hz: float) -> tuple[A
     tonal = np.zeros(rows.shape[0])
     _kernels.peaks_of_rows(rows, lo_bin, hi_bin, df_hz, f_dom, tonal)
     return f_dom.reshape(lead), tonal.reshape(lead)
+
+
+def rfft_plan(n: int) -> tuple[NDArray[np.int64], NDArray[np.complex128], NDArray[np.complex128]]:
+    """Radices and twiddles of the compiled real FFT of ``n`` samples
+    (:func:`tdhl.features._kernels.rfft_row`): ``(factors, tw, tw_half)``.
+
+    Even ``n`` runs one complex FFT of length ``L = n/2``, odd ``n`` one of length ``L = n``;
+    ``factors`` are radices with product ``L`` (4s, then 2, 3, 5, other primes),
+    ``tw[t] = exp(−2πi t/L)`` and ``tw_half[k] = exp(−2πi k/n)`` for ``k = 0…n//2``.
+    """
+    if int(n) != n or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    size = n // 2 if n % 2 == 0 else n
+    factors: list[int] = []
+    rest, d = size, 2
+    while rest % 4 == 0:
+        factors.append(4)
+        rest //= 4
+    while rest > 1:
+        while rest % d == 0:
+            factors.append(d)
+            rest //= d
+        d += 1
+    tw = np.exp(-2j * np.pi * np.arange(size) / size)
+    tw_half = np.exp(-2j * np.pi * np.arange(n // 2 + 1) / n)
+    return np.array(factors, dtype=np.int64), tw, tw_half
+
+
+def compiled_rfft(x: Array) -> NDArray[np.complex128]:
+    """:func:`numpy.fft.rfft` along the last axis by the compiled FFT of the feature extractor
+    (the same values to rounding; used to test it)."""
+    from tdhl.features import _kernels
+
+    a = np.ascontiguousarray(np.asarray(x, dtype=np.float64))
+    if a.ndim == 0 or a.shape[-1] == 0:
+        raise ValueError(f"x needs at least one sample along the last axis, got shape {a.shape}")
+    n = a.shape[-1]
+    factors, tw, tw_half = rfft_plan(n)
+    rows = a.reshape(-1, n)
+    out = np.empty((rows.shape[0], n // 2 + 1), dtype=np.complex128)
+    ones = np.ones(n)
+    za = np.empty(tw.size, dtype=np.complex128)
+    zb = np.empty_like(za)
+    for r in range(rows.shape[0]):
+        _kernels.rfft_row(rows[r], ones, 0.0, factors, tw, tw_half, za, zb, out[r])
+    return out.reshape(*a.shape[:-1], n // 2 + 1)

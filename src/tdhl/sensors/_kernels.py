@@ -483,3 +483,56 @@ def fast_channels(
             st[S_VIB_POW] += w_vib * (vib_ms / n_steps - st[S_VIB_POW])
             st[S_FILM_WSUM] += w_film * (1.0 - st[S_FILM_WSUM])
             st[S_VIB_WSUM] += w_vib * (1.0 - st[S_VIB_WSUM])
+
+
+@njit(cache=True)
+def fast_block(
+    steps: Any,
+    friction: Any,
+    roughness_um: Any,
+    period_mm: Any,
+    film_temp_c: Any,
+    meas_temp_c: Any,
+    state: Any,
+    ring: Any,
+    ring_pos: Any,
+    prm: Any,
+    noise_on: bool,
+    synth_normals: Any,
+    noise_normals: Any,
+    out: Any,
+) -> None:
+    """:func:`fast_channels` over a block as the suite buffers it, plus the block's other rows.
+
+    ``steps`` is ``(K, 3P+1)``: per physics step the pads' loads (N), slip speeds (m/s), contact
+    forces (N), then the time (s). ``out`` is ``(5P+2, K)``: rows film, raw film, vibration,
+    contact force, slip speed (``P`` rows each), δ, time.
+    """
+    n_steps = steps.shape[0]
+    p = (steps.shape[1] - 1) // 3
+    for i in range(p):
+        for k in range(n_steps):
+            out[3 * p + i, k] = steps[k, 2 * p + i]
+            out[4 * p + i, k] = steps[k, p + i]
+    for k in range(n_steps):
+        out[5 * p + 1, k] = steps[k, 3 * p]
+    fast_channels(
+        steps[:, :p].T,
+        out[4 * p : 5 * p],
+        friction,
+        roughness_um,
+        period_mm,
+        film_temp_c,
+        meas_temp_c,
+        state,
+        ring,
+        ring_pos,
+        prm,
+        noise_on,
+        synth_normals,
+        noise_normals,
+        out[:p],
+        out[p : 2 * p],
+        out[2 * p : 3 * p],
+        out[5 * p],
+    )

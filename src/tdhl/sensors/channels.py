@@ -77,6 +77,7 @@ class FastChannels:
         prm[kn.P_GATE_ABS] = slip.load_transient_n
         self._prm = prm
         self._window = max(1, round(slip.window_s / dt_s))
+        self._normals: dict[int, tuple[Array, Array]] = {}  # per block length, reused
         self.reset()
 
     def reset(self) -> None:
@@ -137,6 +138,57 @@ class FastChannels:
             self.delta_n = float(delta[-1])
         self.last_raw_film = raw
         return film, vib, delta
+
+    def process_steps(
+        self,
+        steps: Array,
+        friction: Array,
+        roughness_um: Array,
+        period_mm: Array,
+        film_temperature_c: Array,
+        measured_temperature_c: Array,
+        rng: np.random.Generator,
+        noise_rng: np.random.Generator,
+    ) -> Array:
+        """:meth:`process` on a block laid out as the suite buffers it, in one compiled call.
+
+        ``steps`` is ``(K, 3P+1)``: per physics step the pads' loads (N), slip speeds (m/s) and
+        contact forces (N), then the time (s). Returns ``(5P+2, K)``: film (N), raw film (N),
+        vibration (N), contact force, slip speed (``P`` rows each), δ (N), time (s). The same
+        values and random draws as :meth:`process`.
+        """
+        n_steps = steps.shape[0]
+        p = self.n_pads
+        normals = self._normals.get(n_steps)
+        if normals is None:
+            shape = (2, p, n_steps)
+            normals = self._normals[n_steps] = (np.empty(shape), np.empty(shape))
+        synth, noise = normals
+        # Random numbers come from numpy: handing a Generator to numba costs ~20 µs a call.
+        rng.standard_normal(out=synth)
+        if self.noise_on:
+            noise_rng.standard_normal(out=noise)
+        out = np.empty((5 * p + 2, n_steps))
+        kn.fast_block(
+            steps,
+            friction,
+            roughness_um,
+            period_mm,
+            film_temperature_c,
+            measured_temperature_c,
+            self._state,
+            self._ring,
+            self._ring_pos,
+            self._prm,
+            self.noise_on,
+            synth,
+            noise,
+            out,
+        )
+        if n_steps:
+            self.delta_n = float(out[5 * p, -1])
+        self.last_raw_film = out[p : 2 * p]
+        return out
 
     @property
     def slipping(self) -> bool:

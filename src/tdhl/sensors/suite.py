@@ -181,6 +181,17 @@ class TactileSuite:
             >= cfg.pressure.dead_taxel_fraction
         ).astype(np.float64)
         self._adc_table = kn.inverse_table(cfg.pressure.adc_bits)
+        self._dt = dt
+        # One block's buffer holds, per physics step, P loads, P slip speeds, P contact forces
+        # and the time.
+        self._step_width = 3 * n + 1
+        self._block_size = self.pressure_every * self._step_width
+        snr_db = cfg.noise_snr_db
+        self._noise_ratio = 0.0 if snr_db is None else 10.0 ** (-snr_db / 10.0)
+        self._pressure_w = min(1.0, self.pressure_every * dt / cfg.pressure.noise_tau_s)
+        self._pressure_normals = (
+            np.empty((n, TAXELS_PER_SIDE, TAXELS_PER_SIDE)) if snr_db is not None else None
+        )
         self._constants: dict[tuple[int, int], tuple[float, float, float]] = {}
         self._no_normals = np.zeros((0, 0, 0))
         self._gx = taxel_coords_1d()
@@ -268,30 +279,30 @@ class TactileSuite:
         self.channels.reset()
         self.thermal.reset()
         self._pressure_power = np.zeros((n, 2))
-        # Per-step buffers of the current block, flat lists (cheaper than numpy per element):
-        # entry k*n + i is pad i at the block's k-th step.
-        self._blk_force: list[float] = []
-        self._blk_slip: list[float] = []
-        self._blk_truth: list[float] = []
-        self._blk_t: list[float] = []
+        # The current block's per-step values in one flat list (cheaper than numpy per
+        # element): per step P loads, P slip speeds, P contact forces, then the time.
+        self._blk: list[float] = []
         self._props: list[SurfaceProps] = [DEFAULT_SURFACE] * n
         self._material_columns: tuple[Array, Array, Array] | None = None
+        self._thermal_props: tuple[list[float], list[float]] | None = None
         self._sampled_pads: list[Any] = []
         self._sampled_links: dict[tuple[int, int], tuple[Any, ...]] = {}
         self._touched = [None] * n
         self._pads_loaded = True  # read the load cells until a contact sample says otherwise
         self._zero_forces = [0.0] * n
+        self._no_pad_states: list[Any] = [None] * n
         self._slip_hold = [0.0] * n
         self._truth_force = [0.0] * n
-        self._out_film: list[Array] = []
-        self._out_vib: list[Array] = []
-        self._out_slip: list[Array] = []
-        self._out_t: list[Array] = []
-        self._out_gt_force: list[Array] = []
-        self._out_gt_slip: list[Array] = []
+        # Processed blocks since the last read, (5P+2, K) each (see FastChannels.process_steps).
+        self._out_blocks: list[Array] = []
         self._pressure = np.zeros((n, TAXELS_PER_SIDE, TAXELS_PER_SIDE))
         self._voltage = np.zeros_like(self._pressure)
+        # The latest pressure and voltage arrays go to the next frame as they are (the next
+        # pressure sample writes fresh ones); a read without a new sample in between copies.
+        self._pressure_shared = False
         self._clean_pressure = np.zeros_like(self._pressure)
+        self._clean_in = np.zeros_like(self._pressure)  # the pad fields, the chain's input
+        self._field_on = [False] * n  # pads whose row of _clean_in is non-zero
         self._t_pressure = -1.0
         self._t_temperature = -1.0
         self._truth = ContactTruth(np.zeros((n, 0)), np.zeros((n, 0)))
@@ -312,53 +323,54 @@ class TactileSuite:
         step = world.step_count
         # The film's load every step: the pad joint's reaction force along the pad normal (what a
         # load cell behind the skin measures: all contact normal forces plus the pad's inertia).
-        forces = self._blk_force
+        blk = self._blk
         if self._pads_loaded:
             for get_states in self._joint_readers:
                 for st in get_states():
                     fz = st[2][2]
-                    forces.append(fz if fz > 0.0 else 0.0)
+                    blk.append(fz if fz > 0.0 else 0.0)
         else:
             # No pad touched anything at the last contact sample: the load cell reads zero (its
             # only other input, the 10 g pad's inertia, is below a millinewton), so the per-step
             # joint read is skipped. It resumes from the sample that sees a contact, so a touch
             # reaches the film at most one contact period (10 ms) late.
-            forces += self._zero_forces
-        t = step * world.dt_s
-        blk_t = self._blk_t
-        blk_t.append(t)
+            blk += self._zero_forces
+        t = step * self._dt
         if step % self.kinematics_every == 0:
             contacts = self._read_contacts()
             self._sample_contacts(contacts)
             if step % self.pressure_every == 0:
                 self._update_pressure(contacts)
                 self._t_pressure = t
-        self._blk_slip += self._slip_hold
-        self._blk_truth += self._truth_force
+        blk += self._slip_hold
+        blk += self._truth_force
+        blk.append(t)
         if step % self.thermal_every == 0:
             self._update_thermal(t)
-        if len(blk_t) == self.pressure_every:
+        if len(blk) == self._block_size:
             self._process_block()
 
     def _update_thermal(self, t: float) -> None:
-        props = self._props
+        columns = self._thermal_props
+        if columns is None:  # rebuilt only when a pad touches something new
+            props = self._props
+            columns = ([p.temperature_c for p in props], [p.effusivity for p in props])
+            self._thermal_props = columns
         self.thermal.step(
             [f > CONTACT_FORCE_N for f in self._truth_force],
-            [p.temperature_c for p in props],
-            [p.effusivity for p in props],
+            columns[0],
+            columns[1],
             self.noise_rng,
         )
         self._t_temperature = t
 
     def _process_block(self) -> None:
         """Run the 1 kHz channel models over the buffered physics steps."""
-        k = len(self._blk_t)
-        if k == 0:
+        blk = self._blk
+        if not blk:
             return
-        n = len(self.pads)
-        # One conversion for the three per-step lists: rows are force, slip, truth by step.
-        buf = np.array([self._blk_force, self._blk_slip, self._blk_truth]).reshape(3, k, n)
-        force, slip, truth = (np.ascontiguousarray(b.T) for b in buf)
+        # One conversion for the whole block: (K steps, 3P+1) rows of load, slip, truth, time.
+        steps = np.array(blk).reshape(-1, self._step_width)
         if self._material_columns is None:  # rebuilt only when a pad touches something new
             props = self._props
             self._material_columns = (
@@ -367,30 +379,29 @@ class TactileSuite:
                 np.array([p.texture_period_mm for p in props]),
             )
         friction, roughness, period = self._material_columns
-        film, vib, delta = self.channels.process(
-            force,
-            slip,
-            friction,
-            roughness,
-            period,
-            self.thermal.true_c,
-            self.thermal.last_c,
-            self.rng,
-            self.noise_rng,
+        self._out_blocks.append(
+            self.channels.process_steps(
+                steps,
+                friction,
+                roughness,
+                period,
+                self.thermal.true_c,
+                self.thermal.last_c,
+                self.rng,
+                self.noise_rng,
+            )
         )
-        self._out_film.append(film)
-        self._out_vib.append(vib)
-        self._out_slip.append(delta)
-        self._out_t.append(np.array(self._blk_t))
-        self._out_gt_force.append(truth)
-        self._out_gt_slip.append(slip)
-        self._blk_force = []
-        self._blk_slip = []
-        self._blk_truth = []
-        self._blk_t = []
+        blk.clear()
 
     def _sample_contacts(self, contacts: list[list[tuple[Any, ...]]]) -> None:
         """Update the touched surfaces, contact forces and slip speeds (held until next sample)."""
+        if not any(contacts):  # nothing touches: every held value is zero
+            self._sampled_pads = self._no_pad_states
+            self._sampled_links = {}
+            self._pads_loaded = False
+            self._slip_hold[:] = self._zero_forces
+            self._truth_force[:] = self._zero_forces
+            return
         c = self.world.client
         velocities: dict[tuple[int, int], tuple[Any, ...]] = {}
         pad_states: list[Any] = []
@@ -420,6 +431,7 @@ class TactileSuite:
                 self._touched[i] = key
                 self._props[i] = self.surface(body, link)
                 self._material_columns = None
+                self._thermal_props = None
             self._slip_hold[i] = self._slip_speed(pad_states[i], cps, body, link, velocities)
 
     def _slip_speed(
@@ -477,27 +489,36 @@ class TactileSuite:
     # -- pressure arrays -----------------------------------------------------------------------
     def _update_pressure(self, contacts: list[list[tuple[Any, ...]]]) -> None:
         cfg = self.config.pressure
-        clean = np.zeros_like(self._pressure)
+        clean = self._clean_in
+        field_on = self._field_on
         for i, cps in enumerate(contacts):
             if cps:
                 # Poses the contact sample read at this very step are reused.
-                clean[i] = self.pad_field(i, cps, self._sampled_pads[i], self._sampled_links)
-        snr_db = self.config.noise_snr_db
-        noise_on = snr_db is not None
-        ratio = 0.0 if snr_db is None else 10.0 ** (-snr_db / 10.0)
-        w = min(1.0, self.pressure_every * self.world.dt_s / cfg.noise_tau_s)
+                clean[i] = 0.0
+                self._add_pad_field(i, cps, self._sampled_pads[i], self._sampled_links, clean[i])
+                field_on[i] = True
+            elif field_on[i]:
+                clean[i] = 0.0
+                field_on[i] = False
+        normals = self._pressure_normals
+        if normals is not None:
+            # numpy's ziggurat is ~3x faster than numba's normals; a Generator handed to numba
+            # costs ~20 µs a call, so the normals come in as an array.
+            self.noise_rng.standard_normal(out=normals)
+        if self._pressure_shared:  # the last frame holds the current arrays: write new ones
+            self._pressure = np.empty_like(self._pressure)
+            self._voltage = np.empty_like(self._voltage)
+            self._pressure_shared = False
         kn.pressure_chain(
             clean,
             cfg.crosstalk,
             self._alive,
-            noise_on,
-            ratio,
+            normals is not None,
+            self._noise_ratio,
             cfg.noise_floor_n,
-            w,
+            self._pressure_w,
             self._pressure_power,
-            # numpy's ziggurat is ~3x faster than numba's normals; a Generator handed to numba
-            # costs ~20 µs a call, so the normals come in as an array.
-            self.noise_rng.standard_normal(self._pressure.shape) if noise_on else self._no_normals,
+            self._no_normals if normals is None else normals,
             self._k_true,
             self._k_cal,
             cfg.saturation_force_n,
@@ -521,6 +542,19 @@ class TactileSuite:
         ``pad_state`` (a ``getLinkState`` tuple) and ``link_poses`` ((body, link) → (pos, …,
         orn)) may pass poses already read at this physics step; otherwise they are fetched.
         """
+        out = np.zeros((TAXELS_PER_SIDE, TAXELS_PER_SIDE))
+        self._add_pad_field(i, cps, pad_state, link_poses, out)
+        return out
+
+    def _add_pad_field(
+        self,
+        i: int,
+        cps: list[tuple[Any, ...]],
+        pad_state: Any,
+        link_poses: dict[tuple[int, int], tuple[Any, ...]] | None,
+        out: Array,
+    ) -> None:
+        """:meth:`pad_field`, added into ``out`` (a ``32×32`` C-contiguous array)."""
         c = self.world.client
         pad = self.pads[i]
         ps = pad_state if pad_state is not None else c.getLinkState(pad.body, pad.link)
@@ -529,7 +563,6 @@ class TactileSuite:
         for cp in cps:
             key = (cp[2], cp[4])
             groups[key] = groups.get(key, 0.0) + cp[9]
-        out = np.zeros((TAXELS_PER_SIDE, TAXELS_PER_SIDE))
         for (body, link), force_n in groups.items():
             geo = self._geometry.get(body, link)
             if not geo.supported:
@@ -570,7 +603,6 @@ class TactileSuite:
                 TEXTURE_DIR,
                 out,
             )
-        return out
 
     def _surface_constants(self, body: int, link: int) -> tuple[float, float, float]:
         """(k·A per taxel, texture depth, texture wavenumber) of a touched link, cached."""
@@ -607,26 +639,26 @@ class TactileSuite:
             raise ValueError("TactileSuite.read: this suite belongs to another world")
         self._process_block()
         n = len(self.pads)
-        if len(self._out_film) == 1:  # the usual case: one block per control tick
-            film, vib = self._out_film[0], self._out_vib[0]
-            gt_force, gt_slip = self._out_gt_force[0], self._out_gt_slip[0]
-            slip_trace, t_film = self._out_slip[0], self._out_t[0]
-        elif self._out_film:
-            film = np.concatenate(self._out_film, axis=1)
-            vib = np.concatenate(self._out_vib, axis=1)
-            gt_force = np.concatenate(self._out_gt_force, axis=1)
-            gt_slip = np.concatenate(self._out_gt_slip, axis=1)
-            slip_trace = np.concatenate(self._out_slip)
-            t_film = np.concatenate(self._out_t)
-        if self._out_film:
-            self._truth = ContactTruth(gt_force, gt_slip)
+        blocks = self._out_blocks
+        if blocks:
+            # The usual case is one block per control tick; its rows are the frame's arrays.
+            out = blocks[0] if len(blocks) == 1 else np.concatenate(blocks, axis=1)
+            film, vib = out[:n], out[2 * n : 3 * n]
+            slip_trace, t_film = out[5 * n], out[5 * n + 1]
+            self._truth = ContactTruth(out[3 * n : 4 * n], out[4 * n : 5 * n])
+            self._out_blocks = []
         else:
             film = vib = np.zeros((n, 0))
             slip_trace = t_film = np.zeros(0)
-        frame = TactileFrame(
+        if self._pressure_shared:  # no new pressure sample since the last read
+            pressure, voltage = self._pressure.copy(), self._voltage.copy()
+        else:
+            pressure, voltage = self._pressure, self._voltage
+            self._pressure_shared = True
+        return TactileFrame(
             t_s=self.world.time_s,
-            pressure=self._pressure.copy(),
-            voltage=self._voltage.copy(),
+            pressure=pressure,
+            voltage=voltage,
             t_pressure_s=self._t_pressure,
             film=film,
             vibration=vib,
@@ -637,10 +669,3 @@ class TactileSuite:
             slip_trace=slip_trace,
             truth=self._truth,
         )
-        self._out_film = []
-        self._out_vib = []
-        self._out_slip = []
-        self._out_t = []
-        self._out_gt_force = []
-        self._out_gt_slip = []
-        return frame

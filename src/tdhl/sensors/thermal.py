@@ -97,9 +97,13 @@ class ThermalSensor:
         """One sample per pad (°C) from the contact state and the touched materials."""
         cfg = self.config
         t_pad, e_pad = cfg.pad_temperature_c, cfg.pad_effusivity
+        res = cfg.resolution_c
+        true, power = self._true, self._power
         normals = rng.standard_normal(self.n_pads).tolist() if self._noise_on else None
         if normals is not None:
             self._wsum += self._w * (1.0 - self._wsum)
+            w, ratio, wsum = self._w, self._ratio, self._wsum
+            floor_sq = cfg.noise_floor_c**2
         out = []
         for p in range(self.n_pads):
             if in_contact[p]:
@@ -108,16 +112,14 @@ class ThermalSensor:
                 gain = self._gain_contact
             else:
                 target, gain = t_pad, self._gain_recover
-            self._true[p] += gain * (target - self._true[p])
-            deviation = self._true[p] - t_pad
+            true[p] += gain * (target - true[p])
+            deviation = true[p] - t_pad
             if normals is not None:
                 # Noise relative to the thermal signal (the deviation from the set point).
-                self._power[p] += self._w * (deviation * deviation - self._power[p])
-                mean_sq = self._power[p] / self._wsum
-                sigma = math.sqrt(self._ratio * mean_sq + cfg.noise_floor_c**2)
+                power[p] += w * (deviation * deviation - power[p])
+                sigma = math.sqrt(ratio * (power[p] / wsum) + floor_sq)
                 deviation += sigma * normals[p]
-            step = cfg.resolution_c
-            out.append(round((deviation + t_pad) / step) * step if step > 0 else deviation + t_pad)
-        self.true_c = np.array(self._true)
+            out.append(round((deviation + t_pad) / res) * res if res > 0 else deviation + t_pad)
+        self.true_c = np.array(true)
         self.last_c = np.array(out)
         return self.last_c
