@@ -25,4 +25,4 @@ def task_class(name: str) -> type[Task]:
 
 def make_task(name: str, settings: TaskSettings) -> Task:
     """A task instance by name (``grasp_place``, ``slippery_vibration``, ``peg_in_hole``)."""
-    return task_class(name)(settings)  # type: ignore[call-arg]
+    return task_class(name)(settings)
