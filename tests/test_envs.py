@@ -331,3 +331,11 @@ def test_dark_lighting_degrades_the_pose_estimate_only() -> None:
         finally:
             env.close()
     assert errors["dark"] > 3 * errors["normal"]
+
+
+def test_same_seed_same_episode_after_other_episodes(option_env: OptionEnv) -> None:
+    plan = [option_env.task.option_index("probe_stroke")]
+    first = _rollout(option_env, plan, seed=21)
+    _rollout(option_env, plan, seed=22)
+    again = _rollout(option_env, plan, seed=21)
+    assert _equal(first, again)

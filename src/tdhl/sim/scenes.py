@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -96,6 +97,86 @@ def build_slope(
     return Slope(body, ang, top_centre, normal, downhill)
 
 
+@dataclass(frozen=True)
+class DishConfig:
+    """A shallow funnel on a vibrating plate: a flat centre ringed by ramps that rise outwards.
+
+    A sphere hopping on a flat shaker plate random-walks sideways (every landing off its lowest
+    point kicks it) and sooner or later rolls off; on a dish the centre is a stable equilibrium,
+    so the ball waits where the robot expects it.
+    """
+
+    flat_radius_m: float = 0.008
+    """Radius of the flat centre (m)."""
+    outer_radius_m: float = 0.07
+    """Radius where the ramps end (m)."""
+    rise_m: float = 0.010
+    """Height of the ramps' outer edge above the flat centre (m). The defaults (a 9° bowl) keep
+    a 40 mm ball within ~8 mm of the centre under any 5–20 Hz, ≤ 3 mm vibration, while the
+    ramps stay ≥ 6 mm below the pads of a gripper grasping the ball at its equator."""
+    segments: int = 8
+    """Number of ramp boxes around the centre (the compound holds at most 15 besides the plate)."""
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.flat_radius_m < self.outer_radius_m:
+            raise ValueError(
+                "DishConfig.flat_radius_m must satisfy 0 < flat_radius_m < outer_radius_m, "
+                f"got {self.flat_radius_m}, {self.outer_radius_m}"
+            )
+        if not 0.0 < self.rise_m < self.outer_radius_m - self.flat_radius_m:
+            raise ValueError(
+                f"DishConfig.rise_m must be in (0, ramp length) (slope < 45°), got {self.rise_m}"
+            )
+        if not 3 <= self.segments <= 15:
+            raise ValueError(f"DishConfig.segments must be within [3, 15], got {self.segments}")
+
+
+def _dish_shapes(
+    world: World, half_m: float, thickness_m: float, dish: DishConfig
+) -> tuple[int, int]:
+    """Collision and visual shape arrays of a plate with a dish on top (plate-link frame)."""
+    c = world.client
+    ramp = dish.outer_radius_m - dish.flat_radius_m
+    slope = math.atan2(dish.rise_m, ramp)
+    length = math.hypot(ramp, dish.rise_m)
+    ramp_t = 0.004
+    # Each ramp is as wide as the polygon's side at the outer radius; neighbours overlap further
+    # in, which only leaves shallow ridges in the valleys between them.
+    width = 2 * dish.outer_radius_m * math.tan(math.pi / dish.segments) + 0.002
+    half_extents: list[tuple[float, float, float]] = [(half_m, half_m, thickness_m / 2)]
+    positions: list[tuple[float, float, float]] = [(0.0, 0.0, 0.0)]
+    orientations: list[Any] = [(0.0, 0.0, 0.0, 1.0)]
+    top = thickness_m / 2
+    r_mid = dish.flat_radius_m + ramp / 2
+    for k in range(dish.segments):
+        ang = 2 * math.pi * k / dish.segments
+        # Top-face centre on the ramp surface; the box centre lies half a thickness below it,
+        # along the face normal (which leans inwards by the slope).
+        ux, uy = math.cos(ang), math.sin(ang)
+        nx, nz = -math.sin(slope), math.cos(slope)
+        px = r_mid - nx * ramp_t / 2
+        pz = top + dish.rise_m / 2 - nz * ramp_t / 2
+        positions.append((px * ux, px * uy, pz))
+        half_extents.append((length / 2, width / 2, ramp_t / 2))
+        # Pitch −slope about the ramp's own y axis raises its outward (+x) end.
+        orientations.append(c.getQuaternionFromEuler((0.0, -slope, ang)))
+    n = len(half_extents)
+    col = c.createCollisionShapeArray(
+        [pybullet.GEOM_BOX] * n,
+        halfExtents=half_extents,
+        collisionFramePositions=positions,
+        collisionFrameOrientations=orientations,
+    )
+    vis = c.createVisualShapeArray(
+        [pybullet.GEOM_BOX] * n,
+        halfExtents=half_extents,
+        visualFramePositions=positions,
+        visualFrameOrientations=orientations,
+        rgbaColors=[(0.3, 0.3, 0.35, 1.0)] + [(0.4, 0.4, 0.48, 1.0)] * (n - 1),
+    )
+    return int(col), int(vis)
+
+
 class VibratingPlatform:
     """A platform plate driven sinusoidally along any axis by stiff prismatic servos.
 
@@ -112,19 +193,29 @@ class VibratingPlatform:
         size_m: float = 0.2,
         name: str = "platform",
         friction: float = 0.5,
+        dish: DishConfig | None = None,
     ) -> None:
         self.world = world
         c = world.client
         half = size_m / 2
         self.thickness_m = 0.02
-        col = c.createCollisionShape(
-            pybullet.GEOM_BOX, halfExtents=(half, half, self.thickness_m / 2)
-        )
-        vis = c.createVisualShape(
-            pybullet.GEOM_BOX,
-            halfExtents=(half, half, self.thickness_m / 2),
-            rgbaColor=(0.3, 0.3, 0.35, 1.0),
-        )
+        self.dish = dish
+        if dish is None:
+            col = c.createCollisionShape(
+                pybullet.GEOM_BOX, halfExtents=(half, half, self.thickness_m / 2)
+            )
+            vis = c.createVisualShape(
+                pybullet.GEOM_BOX,
+                halfExtents=(half, half, self.thickness_m / 2),
+                rgbaColor=(0.3, 0.3, 0.35, 1.0),
+            )
+        else:
+            if dish.outer_radius_m > half:
+                raise ValueError(
+                    f"DishConfig.outer_radius_m {dish.outer_radius_m} exceeds the plate's half "
+                    f"size {half}"
+                )
+            col, vis = _dish_shapes(world, half, self.thickness_m, dish)
         # Raised 5 mm so a 3 mm downward stroke never touches the table.
         base_z = TABLE_TOP_Z_M + self.thickness_m / 2 + 0.005
         self.top_z_m = base_z + self.thickness_m / 2
@@ -348,3 +439,75 @@ def move_target_zone(world: World, zone: TargetZone, centre_xy: tuple[float, flo
     pos = (centre_xy[0], centre_xy[1], TABLE_TOP_Z_M + 0.0005)
     world.client.resetBasePositionAndOrientation(zone.body_id, pos, (0.0, 0.0, 0.0, 1.0))
     return TargetZone(zone.body_id, np.asarray(pos, dtype=float), zone.radius_m)
+
+
+@dataclass(frozen=True)
+class Cup:
+    """A static open cup on the table: a ring of wall boxes around a bare patch of table."""
+
+    body_id: int
+    centre_xyz: Array
+    """Centre of the cup's floor (world, m; the floor is the table top)."""
+    inner_radius_m: float
+    """Radius of the circle the walls' inner faces are tangent to (m)."""
+    wall_height_m: float
+
+
+def build_cup(
+    world: World,
+    centre_xy: tuple[float, float],
+    inner_radius_m: float = 0.03,
+    wall_height_m: float = 0.008,
+    wall_thickness_m: float = 0.006,
+    segments: int = 12,
+    name: str = "cup",
+) -> Cup:
+    """A cup of ``segments`` wall boxes whose inner faces are tangent to ``inner_radius_m``.
+
+    Walls lower than a gripped ball's pads let the fingers open above the rim at release; a
+    ball (radius r) touches such a wall below its equator, so a low wall still keeps it in.
+    """
+    if not 3 <= segments <= 16:
+        raise ValueError(f"cup segments must be within [3, 16], got {segments}")
+    if inner_radius_m <= 0 or wall_height_m <= 0 or wall_thickness_m <= 0:
+        raise ValueError(
+            f"cup needs positive sizes, got {inner_radius_m=}, {wall_height_m=}, "
+            f"{wall_thickness_m=}"
+        )
+    c = world.client
+    half_len = (inner_radius_m + wall_thickness_m) * math.tan(math.pi / segments) + 0.001
+    half_extents = [(wall_thickness_m / 2, half_len, wall_height_m / 2)] * segments
+    positions = []
+    orientations = []
+    for k in range(segments):
+        ang = 2 * math.pi * k / segments
+        d = inner_radius_m + wall_thickness_m / 2
+        positions.append((d * math.cos(ang), d * math.sin(ang), 0.0))
+        orientations.append(c.getQuaternionFromEuler((0.0, 0.0, ang)))
+    col = c.createCollisionShapeArray(
+        [pybullet.GEOM_BOX] * segments,
+        halfExtents=half_extents,
+        collisionFramePositions=positions,
+        collisionFrameOrientations=orientations,
+    )
+    vis = c.createVisualShapeArray(
+        [pybullet.GEOM_BOX] * segments,
+        halfExtents=half_extents,
+        visualFramePositions=positions,
+        visualFrameOrientations=orientations,
+        rgbaColors=[(0.85, 0.45, 0.15, 1.0)] * segments,
+    )
+    pos = (centre_xy[0], centre_xy[1], TABLE_TOP_Z_M + wall_height_m / 2)
+    body = c.createMultiBody(0.0, col, vis, basePosition=pos)
+    c.changeDynamics(body, -1, lateralFriction=TABLE_FRICTION, restitution=0.0)
+    world.add_body(name, body)
+    floor = np.array([centre_xy[0], centre_xy[1], TABLE_TOP_Z_M])
+    return Cup(body, floor, inner_radius_m, wall_height_m)
+
+
+def move_cup(world: World, cup: Cup, centre_xy: tuple[float, float]) -> Cup:
+    """Re-pose a cup (no new body)."""
+    pos = (centre_xy[0], centre_xy[1], TABLE_TOP_Z_M + cup.wall_height_m / 2)
+    world.client.resetBasePositionAndOrientation(cup.body_id, pos, (0.0, 0.0, 0.0, 1.0))
+    floor = np.array([centre_xy[0], centre_xy[1], TABLE_TOP_Z_M])
+    return Cup(cup.body_id, floor, cup.inner_radius_m, cup.wall_height_m)

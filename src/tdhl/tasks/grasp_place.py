@@ -451,6 +451,9 @@ class GraspPlaceTask(Task):
             cell.world.remove_body(self._obj.name)
             self._obj = None
         cell.restore()
+        # The sensors' synthesis and noise streams are the episode's too: same seed, same episode
+        # (whatever ran in this env before).
+        cell.suite.rng, cell.suite.noise_rng = np.random.default_rng([seed, 4]).spawn(2)
         if spec is None:
             spec = cell.specs[int(rng.integers(len(cell.specs)))]
         metal = spec.material.material_class == "metal"
