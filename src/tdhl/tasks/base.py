@@ -491,15 +491,94 @@ class Task(ABC):
     def estimate(self) -> NDArray[np.float32]:
         """The noisy object/target estimate an agent may see (vision stand-in)."""
 
-    @abstractmethod
-    def run_option(self, index: int) -> OptionOutcome:
-        """Execute option ``index`` until its event or timeout (admissibility already checked
-        by :meth:`step_option`)."""
+    # -- hooks of the option / flat templates below --------------------------------------------
+    _done: bool = False
+    _info: dict[str, Any]
+    _options_run: int = 0
+    _flat_ticks: int = 0
 
-    @abstractmethod
+    def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
+        """Run option ``name``; (event, r_high). Raise :class:`OptionAbort` to end the episode."""
+        raise NotImplementedError
+
+    def _potential(self) -> float:
+        """Task progress in [0, 1] (r_S is its change over an option)."""
+        raise NotImplementedError
+
+    def _flat_potential(self) -> float:
+        return self._potential()
+
+    def _check(self) -> None:  # noqa: B027 (optional hook)
+        """Per-tick ground-truth checks: raise :class:`OptionAbort` (crush, drop, timeout...)."""
+
+    def _finish(self, aborted: str | None) -> None:
+        """Judge the episode (``aborted``: the failure reason, None after a regular end)."""
+        raise NotImplementedError
+
+    def _refresh_estimate(self) -> None:  # noqa: B027 (optional hook)
+        """A new vision estimate (at each decision; every 10 ticks in flat control)."""
+
+    def _flat_judge(self) -> None:  # noqa: B027 (optional hook)
+        """Flat episodes: decide success as soon as it happens."""
+
+    # -- option and flat steps -----------------------------------------------------------------
+    def run_option(self, index: int) -> OptionOutcome:
+        """Execute option ``index`` until its event or timeout; an inadmissible option costs one
+        tick and r_H = −0.5. r_S is the change of :meth:`_potential`, or at the end of the
+        episode 1 − the potential before (success) / −0.5 (failure)."""
+        if self._done:
+            raise TaskError("the episode is over; call reset()")
+        if not 0 <= index < len(self.options):
+            raise TaskError(
+                f"option index {index} out of range for {self.name} (0..{len(self.options) - 1})"
+            )
+        cell = self.cell
+        spec = self.options[index]
+        self._options_run += 1
+        before = self._potential()
+        if self.phase not in spec.phases:
+            cell.tick()
+            st = cell.take_stats()
+            if cell.timed_out and not self._done:
+                self._finish("timeout")
+            return OptionOutcome(
+                "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
+            )
+        self._refresh_estimate()
+        motions = Motions(cell, self._check)
+        try:
+            event, r_high = self._execute(spec.name, motions)
+        except OptionAbort as abort:
+            event = abort.event
+            self._finish(abort.reason)
+            r_high = -1.0
+        st = cell.take_stats()
+        r_state = self._potential() - before
+        if self._done:
+            r_state = (1.0 - before) if self._info.get("success") else -0.5
+        return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
+
     def flat_tick(self, action: Array) -> tuple[float, float]:
         """Apply one low-level action (already validated, in [−1, 1]) for one control tick;
         returns (r_low, r_state) of the tick."""
+        cell = self.cell
+        before = self._flat_potential()
+        cell.flat_command(action)
+        cell.tick()
+        self._flat_ticks += 1
+        if self._flat_ticks % 10 == 0:
+            self._refresh_estimate()
+        try:
+            self._check()
+        except OptionAbort as abort:
+            self._finish(abort.reason)
+        if not self._done:
+            self._flat_judge()
+        st = cell.take_stats()
+        r_state = self._flat_potential() - before
+        if self._done:
+            r_state = 1.0 if self._info.get("success") else -0.5
+        return st.r_low(), r_state
 
     @abstractmethod
     def done(self) -> bool:

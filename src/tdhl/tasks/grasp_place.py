@@ -37,7 +37,6 @@ from tdhl.sim.world import World
 from tdhl.tasks.base import (
     Motions,
     OptionAbort,
-    OptionOutcome,
     OptionSpec,
     Task,
     TaskCell,
@@ -788,84 +787,31 @@ class GraspPlaceTask(Task):
         self._phase = "done"
 
     # -- option execution ----------------------------------------------------------------------
-    def run_option(self, index: int) -> OptionOutcome:
-        if self._done:
-            raise TaskError("the episode is over; call reset()")
-        if not 0 <= index < len(self.options):
-            raise TaskError(
-                f"option index {index} out of range for {self.name} (0..{len(self.options) - 1})"
-            )
-        cell = self._cell
-        spec = self.options[index]
-        self._options_run += 1
-        before = self._potential()
-        if self._phase not in spec.phases:
-            cell.tick()
-            st = cell.take_stats()
-            self._maybe_timeout()
-            return OptionOutcome(
-                "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
-            )
-        self._estimate = self.estimator.estimate(self._obj) if self._obj else self._estimate
-        motions = Motions(cell, self._check)
-        r_high = 0.0
-        try:
-            name = spec.name
-            if name.startswith("probe_"):
-                event = self._probe(motions, stroke=name == "probe_stroke")
-                r_high = (0.05 if self._probes == 1 else -0.1) if event == "contact" else -0.2
-            elif name.startswith("grasp_"):
-                _, style, level = name.split("_")
-                event = self._grasp(motions, style, level)
-                r_high = 0.5 if event == "lifted" else -0.5
-            elif name.startswith("transport"):
-                speed = self.FAST_M_S if name == "transport" else self.FINE_M_S
-                event = self._transport(motions, speed)
-                if event == "placed":
-                    self._finish(None)
-                    r_high = 1.0 if self._info["success"] else -0.5
-                else:
-                    r_high = -0.2
-            elif name == "regrasp":
-                event = self._set_down(motions)
-            else:  # pragma: no cover - the option table and this dispatch are kept in step
-                raise TaskError(f"option {name!r} has no implementation")
-        except OptionAbort as abort:
-            event = abort.event
-            self._finish(abort.reason)
-            r_high = -1.0
-        st = cell.take_stats()
-        after = self._potential()
-        r_state = after - before
-        if self._done:
-            r_state = (1.0 - before) if self._info.get("success") else -0.5
-        return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
-
-    def _maybe_timeout(self) -> None:
-        if self._cell.timed_out and not self._done:
-            self._finish("timeout")
-
-    # -- flat control --------------------------------------------------------------------------
-    def flat_tick(self, action: Array) -> tuple[float, float]:
-        cell = self._cell
-        before = self._flat_potential()
-        cell.flat_command(action)
-        cell.tick()
-        self._flat_ticks += 1
-        if self._flat_ticks % 10 == 0 and self._obj is not None:
+    def _refresh_estimate(self) -> None:
+        if self._obj is not None:
             self._estimate = self.estimator.estimate(self._obj)
-        try:
-            self._check()
-        except OptionAbort as abort:
-            self._finish(abort.reason)
-        if not self._done:
-            self._flat_judge()
-        st = cell.take_stats()
-        after = self._flat_potential()
-        r_state = after - before
-        if self._done:
-            r_state = 1.0 if self._info.get("success") else -0.5
-        return st.r_low(), r_state
+
+    def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
+        if name.startswith("probe_"):
+            event = self._probe(motions, stroke=name == "probe_stroke")
+            r_high = (0.05 if self._probes == 1 else -0.1) if event == "contact" else -0.2
+        elif name.startswith("grasp_"):
+            _, style, level = name.split("_")
+            event = self._grasp(motions, style, level)
+            r_high = 0.5 if event == "lifted" else -0.5
+        elif name.startswith("transport"):
+            speed = self.FAST_M_S if name == "transport" else self.FINE_M_S
+            event = self._transport(motions, speed)
+            if event == "placed":
+                self._finish(None)
+                r_high = 1.0 if self._info["success"] else -0.5
+            else:
+                r_high = -0.2
+        elif name == "regrasp":
+            event, r_high = self._set_down(motions), 0.0
+        else:  # pragma: no cover - the option table and this dispatch are kept in step
+            raise TaskError(f"option {name!r} has no implementation")
+        return event, r_high
 
     def _flat_potential(self) -> float:
         if self._done:

@@ -74,7 +74,6 @@ from tdhl.sim.ur5e import FINGER_TRAVEL_M
 from tdhl.tasks.base import (
     Motions,
     OptionAbort,
-    OptionOutcome,
     OptionSpec,
     Task,
     TaskCell,
@@ -921,82 +920,33 @@ class SlipperyVibrationTask(Task):
         self._phase = "done"
 
     # -- option execution ----------------------------------------------------------------------
-    def run_option(self, index: int) -> OptionOutcome:
-        if self._done:
-            raise TaskError("the episode is over; call reset()")
-        if not 0 <= index < len(self.options):
-            raise TaskError(
-                f"option index {index} out of range for {self.name} (0..{len(self.options) - 1})"
-            )
-        cell = self._cell
-        spec = self.options[index]
-        self._options_run += 1
-        before = self._potential()
-        if self._phase not in spec.phases:
-            cell.tick()
-            st = cell.take_stats()
-            if cell.timed_out and not self._done:
-                self._finish("timeout")
-            return OptionOutcome(
-                "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
-            )
+    def _refresh_estimate(self) -> None:
         self._estimate = self.estimator.estimate(self._require_obj())
-        motions = Motions(cell, self._check)
+
+    def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
         r_high = 0.0
-        try:
-            name = spec.name
-            if name.startswith("probe_"):
-                event = self._probe(motions, lift=name == "probe_lift")
-                r_high = (0.05 if self._probes <= 2 else -0.1) if event == "contact" else -0.2
-            elif name.startswith("grasp_"):
-                _, level, mode = name.split("_")
-                event = self._grasp(motions, level, mode)
-                r_high = {"lifted": 0.5, "slip": -0.3}.get(event, -0.5)
-            elif name.startswith("hold_"):
-                event = self._hold(motions, adaptive=name == "hold_adaptive")
-                r_high = 0.3 if event == "held" else -0.2
-            elif name.startswith("place"):
-                event = self._place(motions, self.FAST_M_S if name == "place" else self.FINE_M_S)
-                self._finish(None)
-                r_high = 1.0 if self._info["success"] else -0.5
-            elif name == "set_down":
-                event = self._set_down(motions)
-                r_high = -0.1
-            else:  # pragma: no cover - the option table and this dispatch are kept in step
-                raise TaskError(f"option {name!r} has no implementation")
-        except OptionAbort as abort:
-            event = abort.event
-            self._finish(abort.reason)
-            r_high = -1.0
-        st = cell.take_stats()
-        after = self._potential()
-        r_state = after - before
-        if self._done:
-            r_state = (1.0 - before) if self._info.get("success") else -0.5
-        return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
+        if name.startswith("probe_"):
+            event = self._probe(motions, lift=name == "probe_lift")
+            r_high = (0.05 if self._probes <= 2 else -0.1) if event == "contact" else -0.2
+        elif name.startswith("grasp_"):
+            _, level, mode = name.split("_")
+            event = self._grasp(motions, level, mode)
+            r_high = {"lifted": 0.5, "slip": -0.3}.get(event, -0.5)
+        elif name.startswith("hold_"):
+            event = self._hold(motions, adaptive=name == "hold_adaptive")
+            r_high = 0.3 if event == "held" else -0.2
+        elif name.startswith("place"):
+            event = self._place(motions, self.FAST_M_S if name == "place" else self.FINE_M_S)
+            self._finish(None)
+            r_high = 1.0 if self._info["success"] else -0.5
+        elif name == "set_down":
+            event = self._set_down(motions)
+            r_high = -0.1
+        else:  # pragma: no cover - the option table and this dispatch are kept in step
+            raise TaskError(f"option {name!r} has no implementation")
+        return event, r_high
 
     # -- flat control --------------------------------------------------------------------------
-    def flat_tick(self, action: Array) -> tuple[float, float]:
-        cell = self._cell
-        before = self._flat_potential()
-        cell.flat_command(action)
-        cell.tick()
-        self._flat_ticks += 1
-        if self._flat_ticks % 10 == 0:
-            self._estimate = self.estimator.estimate(self._require_obj())
-        try:
-            self._check()
-        except OptionAbort as abort:
-            self._finish(abort.reason)
-        if not self._done:
-            self._flat_judge()
-        st = cell.take_stats()
-        after = self._flat_potential()
-        r_state = after - before
-        if self._done:
-            r_state = 1.0 if self._info.get("success") else -0.5
-        return st.r_low(), r_state
-
     def _flat_potential(self) -> float:
         """Lifted and touched 0.3, + up to 0.2 for the hold, + up to 0.3 nearing the cup."""
         if self._done:
