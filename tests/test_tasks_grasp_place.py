@@ -35,10 +35,15 @@ def test_same_seed_same_episode_different_seed_different(scene: GraspPlaceScene)
 
 
 def test_default_disturbances_are_active(scene: GraspPlaceScene) -> None:
-    scene.reset(1)
-    hooks = scene.world.hook_names
-    assert "wind" in hooks and "obstacle_drive" in hooks
-    assert scene.wind is not None and 0.0 <= scene.wind.mean_speed_m_s <= 5.0
+    crossings = []
+    for seed in range(12):
+        scene.reset(seed)
+        hooks = scene.world.hook_names
+        assert "wind" in hooks
+        assert scene.wind is not None and 0.0 <= scene.wind.mean_speed_m_s <= 5.0
+        crossings.append("obstacle_drive" in hooks)
+    # "An occasional moving obstacle": some episodes have a crossing, some do not (p = 0.5).
+    assert 0 < sum(crossings) < len(crossings)
 
 
 def test_bad_config_is_a_clear_error() -> None:

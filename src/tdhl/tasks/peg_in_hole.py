@@ -77,7 +77,6 @@ from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M
 from tdhl.tasks.base import (
     Motions,
     OptionAbort,
-    OptionOutcome,
     OptionSpec,
     Task,
     TaskCell,
@@ -1366,92 +1365,44 @@ class PegInHoleTask(Task):
         self._done = True
         self._phase = "done"
 
-    # -- option execution ----------------------------------------------------------------------
-    def run_option(self, index: int) -> OptionOutcome:
-        if self._done:
-            raise TaskError("the episode is over; call reset()")
-        if not 0 <= index < len(self.options):
-            raise TaskError(
-                f"option index {index} out of range for {self.name} (0..{len(self.options) - 1})"
-            )
-        cell = self._cell
-        spec = self.options[index]
-        self._options_run += 1
-        before = self._potential()
-        if self._phase not in spec.phases:
-            cell.tick()
-            st = cell.take_stats()
-            self._maybe_timeout()
-            return OptionOutcome(
-                "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
-            )
+    # -- option execution (the template is Task.run_option / Task.flat_tick) --------------------
+    def _refresh_estimate(self) -> None:
         self._look()
-        motions = Motions(cell, self._check)
+
+    def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
         self._motions = motions
         r_high = 0.0
-        try:
-            name = spec.name
-            if name == "align_tactile":
-                event = self._align(motions)
-                r_high = (0.1 if self._aligns == 1 else -0.1) if event == "aligned" else -0.3
-            elif name == "insert_straight":
-                event = self._insert(motions)
-            elif name == "spiral_search":
-                event = self._spiral(motions)
-            elif name == "wiggle":
-                event = self._wiggle(motions)
-            elif name == "retreat":
-                event = self._retreat(motions)
-                r_high = -0.1
-            elif name == "regrasp":
-                event = self._regrasp(motions)
-                r_high = -0.05
-            else:  # pragma: no cover - the option table and this dispatch are kept in step
-                raise TaskError(f"option {name!r} has no implementation")
-            if event == "seated":
-                self._finish(None)
-                r_high = 1.0 if self._info["success"] else -0.5
-            elif event == "contact":
-                r_high = -0.2
-            elif event == "jammed":
-                r_high = -0.3
-        except OptionAbort as abort:
-            event = abort.event
-            self._finish(abort.reason)
-            r_high = -1.0
-        st = cell.take_stats()
-        after = self._potential()
-        r_state = after - before
-        if self._done:
-            r_state = (1.0 - before) if self._info.get("success") else -0.5
-        return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
-
-    def _maybe_timeout(self) -> None:
-        if self._cell.timed_out and not self._done:
-            self._finish("timeout")
-
-    # -- flat control --------------------------------------------------------------------------
-    def flat_tick(self, action: Array) -> tuple[float, float]:
-        cell = self._cell
-        before = self._flat_potential()
-        cell.flat_command(action)
-        cell.tick()
-        self._flat_ticks += 1
-        try:
-            self._check()
-        except OptionAbort as abort:
-            self._finish(abort.reason)
-        if not self._done and self._depth_m() >= self.config.success_depth_m:
-            self._finish(None)  # flat episodes succeed the moment the peg is deep enough
-        st = cell.take_stats()
-        after = self._flat_potential()
-        r_state = after - before
-        if self._done:
-            r_state = 1.0 if self._info.get("success") else -0.5
-        return st.r_low(), r_state
+        if name == "align_tactile":
+            event = self._align(motions)
+            r_high = (0.1 if self._aligns == 1 else -0.1) if event == "aligned" else -0.3
+        elif name == "insert_straight":
+            event = self._insert(motions)
+        elif name == "spiral_search":
+            event = self._spiral(motions)
+        elif name == "wiggle":
+            event = self._wiggle(motions)
+        elif name == "retreat":
+            event, r_high = self._retreat(motions), -0.1
+        elif name == "regrasp":
+            event, r_high = self._regrasp(motions), -0.05
+        else:  # pragma: no cover - the option table and this dispatch are kept in step
+            raise TaskError(f"option {name!r} has no implementation")
+        if event == "seated":
+            self._finish(None)
+            r_high = 1.0 if self._info["success"] else -0.5
+        elif event == "contact":
+            r_high = -0.2
+        elif event == "jammed":
+            r_high = -0.3
+        return event, r_high
 
     def _flat_potential(self) -> float:
         return 0.0 if self._done else self._potential()
+
+    def _flat_judge(self) -> None:
+        """Flat episodes succeed the moment the peg is deep enough (ground truth)."""
+        if self._depth_m() >= self.config.success_depth_m:
+            self._finish(None)
 
 
 @dataclass(frozen=True)
