@@ -339,3 +339,13 @@ def test_same_seed_same_episode_after_other_episodes(option_env: OptionEnv) -> N
     _rollout(option_env, plan, seed=22)
     again = _rollout(option_env, plan, seed=21)
     assert _equal(first, again)
+
+
+@pytest.mark.parametrize("task", ["slippery_vibration", "peg_in_hole"])
+def test_sb3_checker_passes_on_the_other_tasks(task: str) -> None:
+    for cls in (OptionEnv, FlatEnv):
+        env = cls(task, disturbance="none")
+        try:
+            sb3_check_env(env, warn=False)
+        finally:
+            env.close()
