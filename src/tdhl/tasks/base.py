@@ -177,7 +177,6 @@ class TickStats:
     tracking_sum_m: float = 0.0
     force_error_sum_n: float = 0.0
     slip_excess_sum_n: float = 0.0
-    peak_slip_n: float = 0.0
 
     def r_low(self, tracking_scale_m: float = 0.01, force_scale_n: float = 20.0) -> float:
         """−(mean tracking error / scale + mean force error / scale)/2, clipped to [−1, 0]."""
@@ -249,8 +248,10 @@ class TaskCell:
         self._clean_state = self.world.save_state()
         self._clean_steps = self.world.step_count
 
-    def restore(self) -> None:
-        """Back to the empty scene: robot home, sensors and features cleared."""
+    def restore(self, seed: int, sensor_stream: int) -> None:
+        """Back to the empty scene: robot home, sensors and features cleared, and the sensors'
+        synthesis and noise streams re-seeded from ``[seed, sensor_stream]`` — so an episode
+        depends on its seed alone, whatever ran in this world before."""
         for dist in (self.wind, self.obstacle):
             if dist is not None:
                 dist.stop()
@@ -258,6 +259,7 @@ class TaskCell:
         self.robot.reset()
         self.controller.reset()
         self.suite.reset()
+        self.suite.rng, self.suite.noise_rng = np.random.default_rng([seed, sensor_stream]).spawn(2)
         self.features.reset()
         self.slip_loop_on = False
         self.frame = None
@@ -373,7 +375,6 @@ class TaskCell:
             st.force_error_sum_n += abs(measured - self._force_target_n)
         excess = max(0.0, float(frame.slip) - self.slip_loop.config.threshold_n)
         st.slip_excess_sum_n += excess
-        st.peak_slip_n = max(st.peak_slip_n, float(frame.slip))
         for listener in self.listeners:
             listener()
         return frame
@@ -478,14 +479,17 @@ class Task(ABC):
     def reset(self, seed: int) -> None:
         """Start a seeded episode (same seed → same episode)."""
 
-    @property
-    @abstractmethod
-    def cell(self) -> TaskCell: ...
+    _cell: TaskCell
+    _phase: str
 
     @property
-    @abstractmethod
+    def cell(self) -> TaskCell:
+        return self._cell
+
+    @property
     def phase(self) -> str:
         """The current phase (decides which options are admissible)."""
+        return self._phase
 
     @abstractmethod
     def estimate(self) -> NDArray[np.float32]:

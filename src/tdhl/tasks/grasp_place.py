@@ -426,17 +426,8 @@ class GraspPlaceTask(Task):
         self._phase = "pick"
         self._done = False
         self._info: dict[str, Any] = {}
-        self._seed = 0
 
     # -- Task interface ------------------------------------------------------------------------
-    @property
-    def cell(self) -> TaskCell:
-        return self._cell
-
-    @property
-    def phase(self) -> str:
-        return self._phase
-
     @property
     def reward_weights(self) -> RewardWeights:
         return GRASP_WEIGHTS
@@ -444,15 +435,11 @@ class GraspPlaceTask(Task):
     def reset(self, seed: int, spec: ObjectSpec | None = None) -> None:
         cell = self._cell
         rng = np.random.default_rng([seed, 0])
-        self._seed = seed
         if self._obj is not None:
             cell.suite.detach(self._obj.body_id)
             cell.world.remove_body(self._obj.name)
             self._obj = None
-        cell.restore()
-        # The sensors' synthesis and noise streams are the episode's too: same seed, same episode
-        # (whatever ran in this env before).
-        cell.suite.rng, cell.suite.noise_rng = np.random.default_rng([seed, 4]).spawn(2)
+        cell.restore(seed, sensor_stream=4)
         if spec is None:
             spec = cell.specs[int(rng.integers(len(cell.specs)))]
         metal = spec.material.material_class == "metal"

@@ -606,17 +606,8 @@ class PegInHoleTask(Task):
         self._phase = "free"
         self._done = False
         self._info: dict[str, Any] = {}
-        self._seed = 0
 
     # -- Task interface ------------------------------------------------------------------------
-    @property
-    def cell(self) -> TaskCell:
-        return self._cell
-
-    @property
-    def phase(self) -> str:
-        return self._phase
-
     @property
     def reward_weights(self) -> RewardWeights:
         return ASSEMBLY_WEIGHTS
@@ -624,15 +615,11 @@ class PegInHoleTask(Task):
     def reset(self, seed: int, spec: ObjectSpec | None = None) -> None:
         cell = self._cell
         cfg = self.config
-        self._seed = seed
         rng_scene = np.random.default_rng([seed, 0])
         rng_vision = np.random.default_rng([seed, 1])
         rng_grasp = np.random.default_rng([seed, 4])
         cell.world.remove_hook(self._hook_name)
-        cell.restore()
-        # The suite's noise streams run on across episodes; re-seed them so that an episode
-        # depends on its seed alone (same seed, same sensor noise).
-        cell.suite.rng, cell.suite.noise_rng = np.random.default_rng([seed, 5]).spawn(2)
+        cell.restore(seed, sensor_stream=5)
         # Peg and hole.
         if spec is None:
             peg = self._pegs[int(rng_scene.integers(len(self._pegs)))]

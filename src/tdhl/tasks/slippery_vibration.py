@@ -423,17 +423,8 @@ class SlipperyVibrationTask(Task):
         self._phase = "pick"
         self._done = False
         self._info: dict[str, Any] = {}
-        self._seed = 0
 
     # -- Task interface ------------------------------------------------------------------------
-    @property
-    def cell(self) -> TaskCell:
-        return self._cell
-
-    @property
-    def phase(self) -> str:
-        return self._phase
-
     @property
     def reward_weights(self) -> RewardWeights:
         return GRASP_WEIGHTS
@@ -445,17 +436,14 @@ class SlipperyVibrationTask(Task):
         cfg = self.config
         rng = np.random.default_rng([seed, 0])
         vib_rng = np.random.default_rng([seed, 3])
-        self._seed = seed
         if self._obj is not None:
             cell.suite.detach(self._obj.body_id)
             cell.world.remove_body(self._obj.name)
             self._obj = None
-        cell.restore()
+        cell.restore(seed, sensor_stream=4)
         # The shaker's drive is a physics hook, outside the saved state: stop it before anything
         # steps, or the last episode's vibration would shake this one's settling ball.
         self.platform.set_vibration(0.0, 0.0)
-        # Sensor noise from the episode's own stream, so a seed replays the same readings.
-        cell.suite.rng, cell.suite.noise_rng = np.random.default_rng([seed, 4]).spawn(2)
         base = spec or self._base_spec
         radius = float(base.parts[0].size[0])
         # -- hidden ball
