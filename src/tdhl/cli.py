@@ -98,6 +98,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         object_set=args.object_set,
         disturbance=args.disturbance,
         lighting=args.lighting,
+        checkpoint=args.checkpoint,
     )
     result = evaluate(config, workers=args.workers)
     if args.out:
@@ -105,6 +106,47 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
         atomic_write_json(args.out, result)
     _print_result(result, args.json, width=24)
+    return 0
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    from tdhl.experiments.train import TrainConfig, train
+
+    overrides: dict[str, Any] = {}
+    for item in args.set or []:
+        key, sep, raw = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
+        overrides[key.strip()] = json.loads(raw) if raw.strip() else raw
+    if args.no_fusion:
+        overrides["fusion"] = False
+    if args.no_adaptive:
+        overrides["adaptive"] = False
+    config = TrainConfig(
+        algo=args.algo,
+        task=args.task,
+        out=args.out,
+        steps=args.steps,
+        seed=args.seed,
+        workers=args.workers,
+        resume=args.resume,
+        disturbance=args.disturbance,
+        object_set=args.object_set,
+        objects=args.objects,
+        agent=overrides,
+        show_progress=not args.quiet,
+    )
+    summary = train(config)
+    result = {
+        "out": summary["out"],
+        "episodes": summary["progress"]["episodes"],
+        "low_level_steps": summary["progress"]["low_level_steps"],
+        "updates": summary["progress"]["updates"],
+        "wall_s": round(summary["progress"]["wall_s"], 1),
+        "recent_success_rate": summary["recent_success_rate"],
+        "policy": summary["policy"],
+    }
+    _print_result(result, args.json, width=20)
     return 0
 
 
@@ -181,7 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="evaluate an agent on a task (metrics with 95 % CIs)")
     ev.add_argument(
-        "--algo", required=True, help="oracle | scripted | random | fixed:<option name>"
+        "--algo",
+        required=True,
+        help="tdhl | oracle | scripted | random | fixed:<option name>",
+    )
+    ev.add_argument(
+        "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
     )
     ev.add_argument("--task", required=True, choices=TASK_NAMES)
     ev.add_argument("--trials", type=int, default=100, help="episodes (default 100)")
@@ -196,6 +243,33 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--out", default=None, help="also write the result JSON here")
     ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ev.set_defaults(func=_cmd_eval)
+
+    tr = sub.add_parser("train", help="train an agent on a task (checkpoints, curves, resume)")
+    tr.add_argument("--algo", required=True, choices=("tdhl",), help="agent to train")
+    tr.add_argument("--task", required=True, choices=TASK_NAMES)
+    tr.add_argument(
+        "--steps", type=int, default=300_000, help="low-level control ticks in total (100 Hz)"
+    )
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", required=True, help="run folder (checkpoint, policy, curves, tb/)")
+    tr.add_argument("--resume", action="store_true", help="go on from DIR/checkpoint.pt")
+    tr.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="parallel rollout processes"
+    )
+    tr.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
+    tr.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
+    tr.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
+    tr.add_argument("--no-fusion", action="store_true", help="ablation w/o MF (pressure only)")
+    tr.add_argument("--no-adaptive", action="store_true", help="ablation w/o AA")
+    tr.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a TDHLConfig field (VALUE as JSON), e.g. --set batch_size=64",
+    )
+    tr.add_argument("--quiet", action="store_true", help="no progress bar")
+    tr.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    tr.set_defaults(func=_cmd_train)
 
     rec = sub.add_parser("record", help="video of one episode with the tactile maps beside it")
     rec.add_argument("--task", required=True, choices=TASK_NAMES)
@@ -216,7 +290,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (ValueError, KeyError, FileNotFoundError) as exc:
+    except (ValueError, KeyError, FileNotFoundError, FileExistsError) as exc:
         print(f"tdhl {args.command}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -48,6 +48,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         timeout_s: float = 30.0,
         render_mode: str | None = None,
         raw_pressure: bool = False,
+        slip_loop: bool = True,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -66,6 +67,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             noise_snr_db=noise_snr_db,
             lighting=lighting,
             timeout_s=timeout_s,
+            slip_loop=bool(slip_loop),
             **kwargs,
         )
         self.task: Task = make_task(task, settings)

@@ -28,7 +28,7 @@ class EvalConfig:
     """What to evaluate."""
 
     algo: str
-    """``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>``."""
+    """``tdhl`` | ``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>``."""
     task: str
     """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
     trials: int = 100
@@ -45,6 +45,8 @@ class EvalConfig:
     """``normal`` | ``dim`` | ``dark``."""
     noise_snr_db: float | str | None = "auto"
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""
+    checkpoint: str | None = None
+    """Policy file of a learned agent (default: the shipped one)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
@@ -62,7 +64,7 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids in this process)
-    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.agents.registry import make_agent
     from tdhl.envs.registration import TASK_ENV_NAMES
 
     if config.task not in TASK_ENV_NAMES:
@@ -77,7 +79,7 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
     )
     records = []
     try:
-        agent = make_calibration_agent(config.algo, env, seed=config.seed)
+        agent = make_agent(config.algo, env, seed=config.seed, checkpoint=config.checkpoint)
         for i in indices:
             wall0 = time.perf_counter()
             obs, _ = env.reset(seed=config.seed * SEED_STRIDE + int(i))
@@ -86,8 +88,9 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
             total = 0.0
             info: dict[str, Any] = {}
             terminated = truncated = False
+            state: Any = None
             while not (terminated or truncated):
-                action, _ = agent.predict(obs, deterministic=True)
+                action, state = agent.predict(obs, state=state, deterministic=True)
                 obs, reward, terminated, truncated, info = env.step(action)
                 ticks += int(info["low_level_steps"])
                 options.append(str(info["option"]))

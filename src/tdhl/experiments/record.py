@@ -237,7 +237,7 @@ def record_episode(
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids)
-    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.agents.registry import make_agent
     from tdhl.envs.registration import TASK_ENV_NAMES
 
     if task not in TASK_ENV_NAMES:
@@ -263,15 +263,16 @@ def record_episode(
             frames.append(base.render())  # type: ignore[arg-type]
 
     try:
-        agent = make_calibration_agent(algo, env, seed=seed)
+        agent = make_agent(algo, env, seed=seed)
         obs, _ = env.reset(seed=seed)
         cell.listeners.append(grab)
         frames.append(base.render())  # type: ignore[arg-type]
         info: dict[str, object] = {}
         done = False
         options = []
+        state = None
         while not done:
-            action, _ = agent.predict(obs)
+            action, state = agent.predict(obs, state=state)
             obs, _, terminated, truncated, info = env.step(action)
             options.append(str(info["option"]))
             done = bool(terminated or truncated)

@@ -85,6 +85,18 @@ class TemporalEncoder(nn.Module):
         out: Tensor = self.proj(h[-1])
         return out
 
+    def forward_steps(
+        self, x: Tensor, hc: tuple[Tensor, Tensor] | None = None
+    ) -> tuple[Tensor, tuple[Tensor, Tensor]]:
+        """Every step's code: ``(batch, time, in_dim)`` → ``(batch, time, d_model)`` and the
+        LSTM state after the last step (pass it back to continue the sequence one step later).
+        Causal: step t's output depends on steps ≤ t only, so right-padding is harmless."""
+        if x.dim() != 3 or x.shape[-1] != self.in_dim:
+            raise ValueError(f"expected (batch, time, {self.in_dim}), got {tuple(x.shape)}")
+        y, state = self.lstm(x, hc)
+        out: Tensor = self.proj(y)
+        return out, (state[0], state[1])
+
 
 class AttentionFusion(nn.Module):
     """Eq. 2 attention fusion of modality vectors.

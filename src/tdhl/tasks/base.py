@@ -96,6 +96,9 @@ class TaskSettings:
     """Tactile modalities the features include (subset of pressure, texture, temperature)."""
     timeout_s: float = 30.0
     """Episode time limit (simulated s)."""
+    slip_loop: bool = True
+    """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
+    w/o-AA ablation of the paper)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.modalities, (list, str)):
@@ -296,7 +299,7 @@ class TaskCell:
         """Close with ``force_n``; with ``cap_n`` the slip loop (eq. 7) may raise it to the cap."""
         self.robot.grip(force_n, speed_m_s=speed_m_s)
         self._force_target_n = float(np.clip(force_n, GRIP_FORCE_MIN_N, GRIP_FORCE_MAX_N))
-        if cap_n is not None:
+        if cap_n is not None and self.settings.slip_loop:
             self.slip_loop.config = SlipLoopConfig(max_force_n=max(cap_n, GRIP_FORCE_MIN_N))
             self.slip_loop.reset(self._force_target_n)
             self.slip_loop_on = True

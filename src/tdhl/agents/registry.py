@@ -1,0 +1,44 @@
+"""One factory for every agent ``tdhl eval`` / ``tdhl record`` can run.
+
+``tdhl`` loads a TDHL-RL policy: ``checkpoint`` if given, else the one shipped in the package for
+the env's task (``tdhl/assets/policies/tdhl_<task>.pt``, trained by ``tdhl train``; BENCHMARKS.md
+records how).
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
+
+LEARNED_ALGOS = ("tdhl",)
+
+
+def shipped_policy(algo: str, task: str) -> Path:
+    """Path of the policy shipped for ``algo`` on ``task`` (raises if there is none)."""
+    path = Path(str(resources.files("tdhl") / "assets" / "policies" / f"{algo}_{task}.pt"))
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no shipped {algo} policy for task {task!r} (looked for {path}); train one with "
+            f"`tdhl train --algo {algo} --task {task} --out DIR` and pass "
+            "--checkpoint DIR/policy.pt"
+        )
+    return path
+
+
+def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None) -> Any:
+    """An agent bound to ``env`` that follows the :class:`~tdhl.agents.base.Agent` protocol."""
+    if algo == "tdhl":
+        from tdhl.agents.tdhl import TDHLAgent
+
+        task = getattr(env, "unwrapped", env).task.name
+        return TDHLAgent.load(checkpoint or shipped_policy(algo, task), env)
+    if checkpoint is not None:
+        raise ValueError(f"--checkpoint applies to learned agents {LEARNED_ALGOS}, not {algo!r}")
+    if algo in ("oracle", "scripted", "random") or algo.startswith("fixed:"):
+        return make_calibration_agent(algo, env, seed=seed)
+    raise ValueError(
+        f"unknown algo {algo!r}; known: {', '.join((*LEARNED_ALGOS, *CALIBRATION_ALGOS))}"
+    )

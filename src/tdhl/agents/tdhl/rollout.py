@@ -1,0 +1,227 @@
+"""Rollouts of the HPDL policy on an option-level env: one episode → one :class:`Trajectory`.
+
+Everything random in an episode is seeded from its index (the env's reset seed, the sampling
+generator), so a round of episodes gives the same trajectories whether it runs in this process
+or is spread over worker processes, in any order — the basis of seeded, resumable training.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from tdhl.agents.tdhl.config import TDHLConfig
+from tdhl.agents.tdhl.network import Hidden, HPDLNetwork, RunningNorm, masked_policy
+
+REWARD_TERMS = ("high", "low", "state", "slip")
+
+
+@dataclass
+class Trajectory:
+    """One episode's decisions (arrays of length T) and its outcome."""
+
+    index: int
+    tactile: NDArray[np.float32]
+    """raw tactile features at each decision (T, D)."""
+    state: NDArray[np.float32]
+    """raw [proprio, estimate] at each decision (T, S)."""
+    mask: NDArray[np.bool_]
+    """options the policy could choose (admissible, minus a re-planned-away one) (T, n)."""
+    action: NDArray[np.int64]
+    logp: NDArray[np.float32]
+    """log-probability of the action under the executed ε-mixture (T,)."""
+    epsilon: NDArray[np.float32]
+    terms: NDArray[np.float32]
+    """eq.-6 terms (high, low, state, slip penalty) of each decision (T, 4)."""
+    ticks: NDArray[np.int64]
+    """control ticks each decision's option consumed (T,)."""
+    success: bool
+    truncated: bool
+    reason: str
+    env_return: float
+    options: list[str] = field(default_factory=list)
+
+    @property
+    def length(self) -> int:
+        return int(self.action.size)
+
+
+@dataclass(frozen=True)
+class SlipRule:
+    """The adaptive re-planning rule (paper §3.4.2): if the features show continued slip (mean δ
+    over the window above ``threshold_n``) right after option ``k``, do not pick ``k`` again."""
+
+    feature_index: int | None
+    threshold_n: float
+
+    def apply(
+        self, mask: NDArray[np.bool_], tactile_raw: NDArray[Any], last_action: int | None
+    ) -> NDArray[np.bool_]:
+        if self.feature_index is None or last_action is None or not mask[last_action]:
+            return mask
+        if float(tactile_raw[self.feature_index]) <= self.threshold_n or mask.sum() < 2:
+            return mask
+        out = mask.copy()
+        out[last_action] = False
+        return out
+
+
+class Policy:
+    """Network + frozen normalisers, stepping one decision at a time (rollouts and predict)."""
+
+    def __init__(
+        self,
+        net: HPDLNetwork,
+        tactile_norm: RunningNorm,
+        state_norm: RunningNorm,
+        slip_rule: SlipRule | None,
+    ) -> None:
+        self.net = net
+        self.tactile_norm = tactile_norm
+        self.state_norm = state_norm
+        self.slip_rule = slip_rule
+
+    @staticmethod
+    def state_vector(obs: dict[str, Any]) -> NDArray[np.float32]:
+        return np.concatenate(
+            [np.asarray(obs["proprio"], np.float32), np.asarray(obs["estimate"], np.float32)]
+        )
+
+    @torch.no_grad()
+    def step(
+        self, obs: dict[str, Any], mask: NDArray[np.bool_], hidden: Hidden | None, epsilon: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], Hidden]:
+        """(π_H probabilities, executed-mixture probabilities, next LSTM state)."""
+        tac = torch.from_numpy(self.tactile_norm(obs["tactile"]))[None, None]
+        st = torch.from_numpy(self.state_norm(self.state_vector(obs)))[None, None]
+        logits, _, _, hidden = self.net(tac, st, hidden)
+        m = torch.from_numpy(np.asarray(mask, dtype=bool))[None, None]
+        pi, mix = masked_policy(logits, m, epsilon)
+        return pi[0, 0].double().numpy(), mix[0, 0].double().numpy(), hidden
+
+
+def run_episode(
+    env: Any,
+    policy: Policy,
+    index: int,
+    env_seed: int,
+    epsilon: float,
+    config: TDHLConfig,
+    sample_seed: Sequence[int],
+) -> Trajectory:
+    """One training episode with the ε-mixture policy; actions drawn from ``sample_seed``."""
+    rng = np.random.default_rng(list(sample_seed))
+    obs, info = env.reset(seed=int(env_seed))
+    mask = np.asarray(info["action_mask"], dtype=bool)
+    hidden: Hidden | None = None
+    rows: dict[str, list[Any]] = {k: [] for k in ("tac", "st", "mask", "a", "logp", "terms")}
+    ticks: list[int] = []
+    options: list[str] = []
+    last: int | None = None
+    env_return = 0.0
+    terminated = truncated = False
+    while not (terminated or truncated):
+        tac_raw = np.asarray(obs["tactile"], dtype=np.float32)
+        if policy.slip_rule is not None:
+            mask = policy.slip_rule.apply(mask, tac_raw, last)
+        _, mix, hidden = policy.step(obs, mask, hidden, epsilon)
+        mix = mix / mix.sum()
+        action = int(rng.choice(mix.size, p=mix))
+        rows["tac"].append(tac_raw)
+        rows["st"].append(Policy.state_vector(obs))
+        rows["mask"].append(mask.copy())
+        rows["a"].append(action)
+        rows["logp"].append(float(np.log(max(mix[action], 1e-12))))
+        obs, reward, terminated, truncated, info = env.step(action)
+        t = info["reward_terms"]
+        rows["terms"].append([t["high"], t["low"], t["state"], t["slip"]])
+        ticks.append(int(info["low_level_steps"]))
+        options.append(str(info.get("option", action)))
+        env_return += float(reward)
+        mask = np.asarray(info["action_mask"], dtype=bool)
+        last = action
+        if len(ticks) >= config.max_decisions and not terminated:
+            truncated = True
+    n = len(ticks)
+    return Trajectory(
+        index=index,
+        tactile=np.asarray(rows["tac"], np.float32).reshape(n, -1),
+        state=np.asarray(rows["st"], np.float32).reshape(n, -1),
+        mask=np.asarray(rows["mask"], bool).reshape(n, -1),
+        action=np.asarray(rows["a"], np.int64),
+        logp=np.asarray(rows["logp"], np.float32),
+        epsilon=np.full(n, epsilon, np.float32),
+        terms=np.asarray(rows["terms"], np.float32).reshape(n, 4),
+        ticks=np.asarray(ticks, np.int64),
+        success=bool(info.get("success", False)) and terminated,
+        truncated=bool(truncated and not terminated),
+        reason=str(info.get("reason", "truncated" if truncated else "")),
+        env_return=env_return,
+        options=options,
+    )
+
+
+# -- worker side ---------------------------------------------------------------------------------
+
+_WORKER_ENV: dict[str, Any] = {}
+
+
+def _worker_env(env_fn: Callable[[], Any]) -> Any:
+    key = repr(env_fn)
+    if key not in _WORKER_ENV:
+        for other in list(_WORKER_ENV):
+            _WORKER_ENV.pop(other).close()
+        _WORKER_ENV[key] = env_fn()
+    return _WORKER_ENV[key]
+
+
+@dataclass(frozen=True)
+class RoundJob:
+    """What a worker needs to run its share of a round."""
+
+    env_fn: Callable[[], Any]
+    config: TDHLConfig
+    dims: dict[str, int]
+    state_dim: int
+    n_options: int
+    net_state: dict[str, Any]
+    tactile_norm: dict[str, Any]
+    state_norm: dict[str, Any]
+    slip_rule: SlipRule | None
+    episodes: tuple[tuple[int, int, float, tuple[int, ...]], ...]
+    """(index, env seed, ε, sampling seed) per episode."""
+
+
+def build_policy(job: RoundJob) -> Policy:
+    net = HPDLNetwork(job.dims, job.state_dim, job.n_options, job.config)
+    net.load_state_dict(job.net_state)
+    net.eval()
+    t_norm = RunningNorm(sum(job.dims.values()))
+    t_norm.load_state_dict(job.tactile_norm)
+    s_norm = RunningNorm(job.state_dim)
+    s_norm.load_state_dict(job.state_norm)
+    return Policy(net, t_norm, s_norm, job.slip_rule)
+
+
+def run_job(job: RoundJob) -> list[Trajectory]:
+    """Run a job's episodes in this process (the pool's work function)."""
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    torch.set_num_threads(1)
+    env = _worker_env(job.env_fn)
+    policy = build_policy(job)
+    return [
+        run_episode(env, policy, index, seed, eps, job.config, sample_seed)
+        for index, seed, eps, sample_seed in job.episodes
+    ]
+
+
+def close_worker_envs() -> None:
+    for key in list(_WORKER_ENV):
+        _WORKER_ENV.pop(key).close()
