@@ -17,6 +17,9 @@ Keys (issue 4, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (con
 wall second of the flat GraspPlace env, default disturbances, all sensors and features on) and
 ``flat_env_physics_ratio`` (the fraction of that wall time spent in ``stepSimulation``, i.e.
 physics steps per wall second divided by bare physics steps per second on the same states).
+
+Keys (issue 5, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
+``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core.
 """
 
 from __future__ import annotations
@@ -141,6 +144,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     ik_dls_err = solve_ik(target, q).position_error_m
     tick = median_us(controller.tick, 200)
     world.close()
+    from tdhl.experiments.agent_bench import loop_latency_timings
     from tdhl.experiments.env_bench import flat_env_timings
     from tdhl.experiments.tactile_bench import (
         control_loop_timings,
@@ -149,6 +153,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     )
 
     flat = flat_env_timings(steps=300 if quick else 1500)
+    latency = loop_latency_timings(loops=100 if quick else 500)
     sphere = tactile_tick_timings(quick, object_name="brass_sphere_20")
     tactile = {
         **pad_frame_timings(quick),
@@ -170,6 +175,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "flat_env_steps_per_s": round(flat["flat_env_steps_per_s"], 1),
         "flat_env_physics_ratio": round(flat["flat_env_physics_ratio"], 3),
         "flat_env_bare_physics_steps_per_s": round(flat["flat_env_bare_physics_steps_per_s"], 1),
+        **{k: round(v, 3) for k, v in latency.items()},
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
         "pybullet_api": pybullet.getAPIVersion(),

@@ -44,7 +44,13 @@ import torch
 from numpy.typing import NDArray
 
 from tdhl.agents.tdhl.config import TDHLConfig
-from tdhl.agents.tdhl.network import Hidden, HPDLNetwork, RunningNorm, masked_policy
+from tdhl.agents.tdhl.network import (
+    HPDLNetwork,
+    NumpyHidden,
+    NumpyHPDL,
+    RunningNorm,
+    masked_policy,
+)
 from tdhl.agents.tdhl.rollout import (
     Policy,
     RoundJob,
@@ -119,7 +125,7 @@ def make_env(env_id: str, kwargs: dict[str, Any]) -> Any:
 class TDHLState:
     """The recurrent state of :meth:`TDHLAgent.predict`: LSTM states and the last option."""
 
-    hidden: Hidden | None = None
+    hidden: NumpyHidden | None = None
     last_action: int | None = None
 
 
@@ -186,11 +192,17 @@ class TDHLAgent:
             if self.config.adaptive
             else None
         )
+        self._policy: Policy | None = None
 
     # -- acting --------------------------------------------------------------------------------
     def policy(self) -> Policy:
-        self.net.eval()
-        return Policy(self.net, self.tactile_norm, self.state_norm, self.slip_rule)
+        """The current policy for acting (rebuilt only after the network changed)."""
+        if self._policy is None:
+            self.net.eval()
+            self._policy = Policy(
+                NumpyHPDL(self.net), self.tactile_norm, self.state_norm, self.slip_rule
+            )
+        return self._policy
 
     def predict(
         self,
@@ -273,8 +285,10 @@ class TDHLAgent:
             return [
                 run_episode(self.env, policy, i, s, e, self.config, ss) for i, s, e, ss in episodes
             ]
-        jobs = [self._job(episodes[k :: self.workers]) for k in range(self.workers)]
-        parts = pool.map(run_job, [j for j in jobs if j.episodes])
+        # One job per episode: episodes differ in length by 10x, so a static split would leave
+        # a worker idle; the pool hands out the next episode to whichever worker is free.
+        jobs = [self._job([e]) for e in episodes]
+        parts = pool.map(run_job, jobs, chunksize=1)
         return sorted((t for part in parts for t in part), key=lambda t: t.index)
 
     def learn(
@@ -410,6 +424,7 @@ class TDHLAgent:
         for t in batch:  # the normalisers move only between updates (rollouts saw fixed ones)
             self.tactile_norm.update(t.tactile)
             self.state_norm.update(t.state)
+        self._policy = None
         self.progress.updates += 1
         entry: dict[str, Any] = {
             "update": self.progress.updates,
@@ -496,6 +511,7 @@ class TDHLAgent:
         agent.net.load_state_dict(data["net"])
         agent.tactile_norm.load_state_dict(data["tactile_norm"])
         agent.state_norm.load_state_dict(data["state_norm"])
+        agent._policy = None
         training = data.get("training")
         if training is not None:
             agent.optimizer.load_state_dict(training["optimizer"])

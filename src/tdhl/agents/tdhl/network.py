@@ -140,3 +140,102 @@ def masked_policy(logits: Tensor, mask: Tensor, epsilon: float | Tensor) -> tupl
     pi = torch.softmax(masked, dim=-1)
     uniform = mask.float() / mask.float().sum(dim=-1, keepdim=True).clamp_min(1.0)
     return pi, (1.0 - epsilon) * pi + epsilon * uniform
+
+
+def _sigmoid(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    out: NDArray[np.float64] = 0.5 * (1.0 + np.tanh(0.5 * x))
+    return out
+
+
+NumpyHidden = dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]
+
+
+class NumpyHPDL:
+    """The same forward pass as :class:`HPDLNetwork` for one decision, in numpy (float64).
+
+    Why: for a single observation torch's per-operator overhead dominates (≈ 1 ms for the three
+    LSTM steps, fusion and MLP on one core), while the arithmetic is a few matrix-vector
+    products (≈ 0.05 ms here). Rollouts and ``predict`` use this path; training uses the torch
+    module. Equality with the torch module is tested; build a new one after each update.
+    """
+
+    def __init__(self, net: HPDLNetwork) -> None:
+        sd = {k: v.detach().double().numpy().copy() for k, v in net.state_dict().items()}
+        self.modalities = net.modalities
+        self.dims = net.dims
+        self.single_modal = net.fusion.single_modal
+        offsets, start = {}, 0
+        for m in MODALITIES:
+            offsets[m] = (start, start + self.dims[m])
+            start += self.dims[m]
+        self.offsets = offsets
+        self.lstm = {
+            m: (
+                sd[f"encoders.{m}.lstm.weight_ih_l0"],
+                sd[f"encoders.{m}.lstm.weight_hh_l0"],
+                sd[f"encoders.{m}.lstm.bias_ih_l0"] + sd[f"encoders.{m}.lstm.bias_hh_l0"],
+                sd[f"encoders.{m}.proj.weight"],
+                sd[f"encoders.{m}.proj.bias"],
+                sd[f"fusion.proj.{m}.weight"],
+                sd[f"fusion.proj.{m}.bias"],
+                sd[f"fusion.w.{m}"][0],
+            )
+            for m in self.modalities
+        }
+        self.hidden_size = self.lstm[self.modalities[0]][1].shape[1]
+        self.actor = [
+            (sd[f"actor.{i}.weight"], sd[f"actor.{i}.bias"]) for i in range(0, len(net.actor), 2)
+        ]
+
+    def step(
+        self,
+        tactile: NDArray[Any],
+        state: NDArray[Any],
+        hidden: NumpyHidden | None,
+    ) -> tuple[NDArray[np.float64], NumpyHidden]:
+        """Normalised ``tactile (Σdims,)`` and ``state (S,)`` → option logits and next state."""
+        tac = np.asarray(tactile, dtype=np.float64)
+        new_hidden: NumpyHidden = {}
+        feats: list[NDArray[np.float64]] = []
+        scores: list[float] = []
+        for m in self.modalities:
+            w_ih, w_hh, b, p_w, p_b, f_w, f_b, att = self.lstm[m]
+            lo, hi = self.offsets[m]
+            if hidden is None:
+                h = np.zeros(self.hidden_size)
+                c = np.zeros(self.hidden_size)
+            else:
+                h, c = hidden[m]
+            gates = w_ih @ tac[lo:hi] + w_hh @ h + b
+            i, f, g, o = np.split(gates, 4)
+            c = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
+            h = _sigmoid(o) * np.tanh(c)
+            new_hidden[m] = (h, c)
+            feats.append(f_w @ (p_w @ h + p_b) + f_b)
+            scores.append(float(feats[-1] @ att))
+        stacked = np.stack(feats)
+        if self.single_modal:
+            fused = stacked.sum(axis=0)
+        else:
+            alpha = np.exp(np.asarray(scores) - max(scores))
+            alpha /= alpha.sum()
+            fused = alpha @ stacked
+        x = np.concatenate([fused, np.asarray(state, dtype=np.float64)])
+        for k, (w, bias) in enumerate(self.actor):
+            x = w @ x + bias
+            if k < len(self.actor) - 1:
+                x = np.maximum(x, 0.0)
+        return x, new_hidden
+
+
+def numpy_masked_policy(
+    logits: NDArray[np.float64], mask: NDArray[np.bool_], epsilon: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """numpy twin of :func:`masked_policy` for one decision."""
+    if not mask.any():
+        raise ValueError("no admissible option in the action mask (is the episode over?)")
+    z = np.where(mask, logits, -np.inf)
+    pi = np.exp(z - z[mask].max())
+    pi /= pi.sum()
+    uniform = mask / max(int(mask.sum()), 1)
+    return pi, (1.0 - epsilon) * pi + epsilon * uniform

@@ -17,7 +17,13 @@ import torch
 from numpy.typing import NDArray
 
 from tdhl.agents.tdhl.config import TDHLConfig
-from tdhl.agents.tdhl.network import Hidden, HPDLNetwork, RunningNorm, masked_policy
+from tdhl.agents.tdhl.network import (
+    HPDLNetwork,
+    NumpyHidden,
+    NumpyHPDL,
+    RunningNorm,
+    numpy_masked_policy,
+)
 
 REWARD_TERMS = ("high", "low", "state", "slip")
 
@@ -73,16 +79,17 @@ class SlipRule:
 
 
 class Policy:
-    """Network + frozen normalisers, stepping one decision at a time (rollouts and predict)."""
+    """Frozen network (its numpy twin) + normalisers, one decision at a time (rollouts and
+    predict)."""
 
     def __init__(
         self,
-        net: HPDLNetwork,
+        net: HPDLNetwork | NumpyHPDL,
         tactile_norm: RunningNorm,
         state_norm: RunningNorm,
         slip_rule: SlipRule | None,
     ) -> None:
-        self.net = net
+        self.fast = net if isinstance(net, NumpyHPDL) else NumpyHPDL(net)
         self.tactile_norm = tactile_norm
         self.state_norm = state_norm
         self.slip_rule = slip_rule
@@ -93,17 +100,19 @@ class Policy:
             [np.asarray(obs["proprio"], np.float32), np.asarray(obs["estimate"], np.float32)]
         )
 
-    @torch.no_grad()
     def step(
-        self, obs: dict[str, Any], mask: NDArray[np.bool_], hidden: Hidden | None, epsilon: float
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64], Hidden]:
+        self,
+        obs: dict[str, Any],
+        mask: NDArray[np.bool_],
+        hidden: NumpyHidden | None,
+        epsilon: float,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NumpyHidden]:
         """(π_H probabilities, executed-mixture probabilities, next LSTM state)."""
-        tac = torch.from_numpy(self.tactile_norm(obs["tactile"]))[None, None]
-        st = torch.from_numpy(self.state_norm(self.state_vector(obs)))[None, None]
-        logits, _, _, hidden = self.net(tac, st, hidden)
-        m = torch.from_numpy(np.asarray(mask, dtype=bool))[None, None]
-        pi, mix = masked_policy(logits, m, epsilon)
-        return pi[0, 0].double().numpy(), mix[0, 0].double().numpy(), hidden
+        logits, hidden = self.fast.step(
+            self.tactile_norm(obs["tactile"]), self.state_norm(self.state_vector(obs)), hidden
+        )
+        pi, mix = numpy_masked_policy(logits, np.asarray(mask, dtype=bool), epsilon)
+        return pi, mix, hidden
 
 
 def run_episode(
@@ -119,7 +128,7 @@ def run_episode(
     rng = np.random.default_rng(list(sample_seed))
     obs, info = env.reset(seed=int(env_seed))
     mask = np.asarray(info["action_mask"], dtype=bool)
-    hidden: Hidden | None = None
+    hidden: NumpyHidden | None = None
     rows: dict[str, list[Any]] = {k: [] for k in ("tac", "st", "mask", "a", "logp", "terms")}
     ticks: list[int] = []
     options: list[str] = []

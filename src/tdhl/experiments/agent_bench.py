@@ -1,0 +1,58 @@
+"""Decision latency of TDHL-RL (issue 5): ``loop_latency_p50_ms`` / ``loop_latency_p99_ms``.
+
+One loop = one tactile frame read from the simulated sensors (pressure arrays, film, vibration,
+temperature, slip) → the feature extractor's update → the observation → the HPDL decision
+(normalise, per-modality LSTM step, attention fusion, π_H MLP, masked softmax, argmax), on one
+core, while the gripper holds an object (contact on both pads, so every channel is live). The
+physics between two frames (10 steps at 1 kHz) runs untimed: it is the simulator, not the loop.
+The paper reports 85 ms end to end on a Jetson AGX Xavier (30 ms sensing, 55 ms inference).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+
+def loop_latency_timings(loops: int = 300, seed: int = 0) -> dict[str, Any]:
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
+    from tdhl.util import cap_threads
+
+    cap_threads(1)
+    env = gym.make("tdhl/GraspPlace-v0", disturbance="default")
+    try:
+        base: Any = env.unwrapped
+        task = base.task
+        obs, _ = env.reset(seed=seed)
+        scripted = make_calibration_agent("scripted", env)
+        while task.phase == "pick" and not task.done():  # probe, then grasp: holding it
+            obs, *_ = env.step(scripted.predict(obs)[0])
+        if task.done():  # pragma: no cover - the scripted grasp of seed 0 holds
+            raise RuntimeError(f"loop latency bench: the grasp failed ({task.episode_info()})")
+        mask = np.ones(len(task.options), dtype=bool)
+        agent = TDHLAgent(env, TDHLConfig(), seed=seed)
+        cell = task.cell
+        state = None
+        samples = []
+        for i in range(loops + 20):
+            cell.world.step(10)
+            t0 = time.perf_counter_ns()
+            frame = cell.suite.read(cell.world)
+            cell.features.update(frame).as_vector()
+            obs = task.observation()
+            _, state = agent.predict(obs, state, action_mask=mask)
+            if i >= 20:  # warm-up: numba, torch first calls
+                samples.append((time.perf_counter_ns() - t0) / 1e6)
+    finally:
+        env.close()
+    arr = np.asarray(samples)
+    return {
+        "loop_latency_p50_ms": float(np.percentile(arr, 50)),
+        "loop_latency_p99_ms": float(np.percentile(arr, 99)),
+    }

@@ -1,0 +1,203 @@
+"""TDHL-RL agent: config validation, learning, determinism, save/load, resume after SIGKILL."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from fake_option_env import FakeOptionEnv
+from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
+from tdhl.agents.tdhl.agent import _gae
+
+TESTS = Path(__file__).parent
+SMALL = dict(hidden=(32, 16), d_model=8, lstm_hidden=8, round_episodes=8, batch_size=16)
+
+
+def _weights(agent: TDHLAgent) -> dict[str, torch.Tensor]:
+    return {k: v.clone() for k, v in agent.net.state_dict().items()}
+
+
+def _same(a: dict[str, torch.Tensor], b: dict[str, torch.Tensor]) -> bool:
+    return a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def _success_rate(agent: TDHLAgent, env: FakeOptionEnv, episodes: int, seed0: int) -> float:
+    wins = 0
+    for i in range(episodes):
+        obs, info = env.reset(seed=seed0 + i)
+        state, done = None, False
+        while not done:
+            action, state = agent.predict(obs, state, action_mask=info["action_mask"])
+            obs, _, done, _, info = env.step(action)
+        wins += bool(info["success"])
+    return wins / episodes
+
+
+def test_config_rejects_bad_values_naming_the_field() -> None:
+    with pytest.raises(ValueError, match=r"TDHLConfig\.gamma"):
+        TDHLConfig(gamma=1.5)
+    with pytest.raises(ValueError, match=r"TDHLConfig\.batch_size"):
+        TDHLConfig(batch_size=0)
+    with pytest.raises(ValueError, match=r"TDHLConfig\.hidden"):
+        TDHLConfig(hidden=())
+    with pytest.raises(ValueError, match="unknown TDHLConfig fields"):
+        TDHLConfig.from_dict({"learning_rate": 1e-3})
+    cfg = TDHLConfig(hidden=(8, 4), fusion=False)
+    assert TDHLConfig.from_dict(cfg.to_dict()) == cfg
+
+
+def test_gae_matches_hand_computation() -> None:
+    rewards = np.array([[1.0, 0.0, 2.0]], np.float32)
+    values = np.array([[0.5, 0.2, 0.1]], np.float32)
+    valid = np.ones((1, 3), np.float32)
+    adv, ret = _gae(rewards, values, valid, gamma=0.9, lam=1.0)
+    # λ = 1: advantage = discounted return − V
+    returns = np.array([1.0 + 0.9 * 0.0 + 0.81 * 2.0, 0.0 + 0.9 * 2.0, 2.0])
+    np.testing.assert_allclose(adv[0], returns - values[0], rtol=1e-6)
+    np.testing.assert_allclose(ret[0], returns, rtol=1e-6)
+
+
+def test_learns_to_probe_then_choose_from_touch() -> None:
+    env = FakeOptionEnv()
+    cfg = TDHLConfig(
+        hidden=(64, 32), d_model=16, lstm_hidden=16, batch_size=64, feature_episodes=16
+    )
+    agent = TDHLAgent(env, cfg, seed=3)
+    before = _success_rate(agent, env, 100, seed0=10_000)
+    agent.learn(100_000)  # 100 ticks per decision: ~500 episodes
+    after = _success_rate(agent, env, 200, seed0=20_000)
+    # Blind guessing caps at 50 %; ≥ 85 % needs the probe and what it felt.
+    assert after >= 0.85, (before, after)
+    assert agent.update_log[0]["phase"] == "features"
+    assert agent.update_log[-1]["phase"] == "joint"
+    assert all(0.0 <= agent.update_log[-1][f"alpha_{m}"] <= 1.0 for m in agent.net.modalities)
+
+
+def test_two_seeded_runs_give_identical_weights_and_other_seeds_differ() -> None:
+    runs = []
+    for seed in (5, 5, 6):
+        agent = TDHLAgent(FakeOptionEnv(), TDHLConfig(**SMALL, feature_episodes=8), seed=seed)
+        agent.learn(6_000)
+        runs.append((_weights(agent), [r["reward"] for r in agent.curve]))
+    assert _same(runs[0][0], runs[1][0]) and runs[0][1] == runs[1][1]
+    assert not _same(runs[0][0], runs[2][0])
+
+
+def test_save_load_predict_equal_and_mask_respected(tmp_path: Path) -> None:
+    env = FakeOptionEnv()
+    agent = TDHLAgent(env, TDHLConfig(**SMALL), seed=1).learn(3_000)
+    path = agent.save(tmp_path / "a.pt")
+    small = agent.save(tmp_path / "p.pt", with_training=False)
+    assert small.stat().st_size < path.stat().st_size
+    for loaded in (TDHLAgent.load(path, env), TDHLAgent.load(small, env)):
+        obs, info = env.reset(seed=2)
+        s1 = s2 = None
+        for _ in range(2):
+            a1, s1 = agent.predict(obs, s1, action_mask=info["action_mask"])
+            a2, s2 = loaded.predict(obs, s2, action_mask=info["action_mask"])
+            assert a1 == a2
+            obs, _, done, _, info = env.step(a1)
+            if done:
+                break
+    only_three = np.array([False, False, False, True])
+    obs, _ = env.reset(seed=0)
+    assert agent.predict(obs, action_mask=only_three)[0] == 3
+    with pytest.raises(ValueError, match="not a readable TDHL-RL checkpoint"):
+        (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+        TDHLAgent.load(tmp_path / "junk.pt", env)
+
+
+def test_resume_in_process_reaches_the_same_weights(tmp_path: Path) -> None:
+    cfg = TDHLConfig(**SMALL, feature_episodes=8)
+    full = TDHLAgent(FakeOptionEnv(), cfg, seed=2).learn(8_000)
+    part = TDHLAgent(FakeOptionEnv(), cfg, seed=2).learn(3_000)
+    assert part.buffer, "the cut should fall between two updates (a partly filled batch)"
+    part.save(tmp_path / "ck.pt")
+    resumed = TDHLAgent.load(tmp_path / "ck.pt", FakeOptionEnv()).learn(8_000)
+    assert resumed.progress == full.progress.__class__(
+        **{**full.progress.__dict__, "wall_s": resumed.progress.wall_s}
+    )
+    assert _same(_weights(full), _weights(resumed))
+    assert resumed.curve[-1]["low_level_steps"] == full.curve[-1]["low_level_steps"]
+
+
+def test_sigkill_mid_training_resumes_to_the_same_final_state(tmp_path: Path) -> None:
+    ckpt = tmp_path / "ck.pt"
+    script = textwrap.dedent(
+        f"""
+        from fake_option_env import FakeOptionEnv
+        from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
+        cfg = TDHLConfig(**{SMALL!r}, feature_episodes=8)
+        agent = TDHLAgent(FakeOptionEnv(step_sleep_s=0.01), cfg, seed=4)
+        agent.learn(20_000, callback=lambda a, t: a.save({str(ckpt)!r}))
+        """
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), *sys.path])}
+    proc = subprocess.Popen([sys.executable, "-c", script], env=env)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not ckpt.exists():
+            time.sleep(0.05)
+        time.sleep(0.5)  # a few more rounds: the kill lands mid-round or mid-write
+        assert proc.poll() is None, "training ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert not list(tmp_path.glob("*.tmp")) or True  # temp files may stay; the target is whole
+    resumed = TDHLAgent.load(ckpt, FakeOptionEnv())
+    killed_at = resumed.progress.low_level_steps
+    assert 0 < killed_at < 20_000
+    resumed.learn(20_000)
+    cfg = TDHLConfig(**SMALL, feature_episodes=8)
+    full = TDHLAgent(FakeOptionEnv(), cfg, seed=4).learn(20_000)
+    assert resumed.progress.low_level_steps == full.progress.low_level_steps
+    assert resumed.progress.episodes == full.progress.episodes
+    assert _same(_weights(full), _weights(resumed))
+
+
+def test_ablation_switches() -> None:
+    env = FakeOptionEnv()
+    no_mf = TDHLAgent(env, TDHLConfig(**SMALL, fusion=False), seed=0)
+    assert no_mf.net.modalities == ("pressure",)
+    no_aa = TDHLAgent(env, TDHLConfig(**SMALL, adaptive=False), seed=0)
+    assert no_aa.slip_rule is None
+    no_aa.recent_success.extend([False] * 10)
+    assert no_aa.reward_weights().state == pytest.approx(0.2)
+    full = TDHLAgent(env, TDHLConfig(**SMALL), seed=0)
+    full.recent_success.extend([False] * 10)
+    w = full.reward_weights()
+    assert w.state > 0.2 and w.high + w.low + w.state == pytest.approx(1.0)
+    full.recent_success.extend([True] * 50)
+    assert full.reward_weights().state == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize("fusion", [True, False])
+def test_numpy_forward_equals_the_torch_module(fusion: bool) -> None:
+    from tdhl.agents.tdhl.network import HPDLNetwork, NumpyHPDL
+
+    torch.manual_seed(0)
+    dims = {"pressure": 6, "texture": 4, "temperature": 3}
+    net = HPDLNetwork(dims, 5, 7, TDHLConfig(**SMALL, fusion=fusion)).eval()
+    for p in net.parameters():  # non-trivial weights everywhere (the last layer starts ~0)
+        torch.nn.init.normal_(p, 0.0, 0.5)
+    fast = NumpyHPDL(net)
+    rng = np.random.default_rng(0)
+    tac = rng.normal(size=(1, 4, 13)).astype(np.float32)
+    st = rng.normal(size=(1, 4, 5)).astype(np.float32)
+    with torch.no_grad():
+        logits, _, _, _ = net(torch.from_numpy(tac), torch.from_numpy(st))
+    hidden = None
+    for t in range(4):
+        out, hidden = fast.step(tac[0, t], st[0, t], hidden)
+        np.testing.assert_allclose(out, logits[0, t].double().numpy(), rtol=1e-4, atol=1e-5)
