@@ -37,6 +37,8 @@ def test_bench_prints_one_json_object() -> None:
     # Issue 4: the flat env's speed and its physics-time fraction (a fraction: in (0, 1)).
     assert result["flat_env_steps_per_s"] > 0
     assert 0.0 < result["flat_env_physics_ratio"] < 1.0
+    # Issue 5: one tactile frame -> features -> fusion -> decision (ms); p99 >= p50.
+    assert 0.0 < result["loop_latency_p50_ms"] <= result["loop_latency_p99_ms"]
 
 
 def test_record_writes_a_gif_of_an_episode(tmp_path: Path) -> None:
@@ -143,3 +145,61 @@ def test_unknown_object_set_is_a_clear_error() -> None:
     assert proc.returncode == 2
     assert "no_such_tag" in proc.stderr
     assert proc.stdout == ""
+
+
+def test_train_then_eval_a_tdhl_policy(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    tiny = ["--set", "round_episodes=2", "--set", "batch_size=4", "--set", "feature_episodes=2"]
+    args = ["train", "--algo", "tdhl", "--task", "grasp_place", "--steps", "1500", "--seed", "3"]
+    args += ["--out", str(out), "--workers", "1", "--disturbance", "none", "--json", *tiny]
+    proc = _tdhl(*args)
+    assert proc.returncode == 0, proc.stderr
+    result = json.loads(proc.stdout)
+    assert result["low_level_steps"] >= 1500 and result["episodes"] >= 2
+    for name in ("checkpoint.pt", "policy.pt", "curve.csv", "updates.csv", "run.json"):
+        assert (out / name).is_file(), name
+    assert list((out / "tb").iterdir()), "no TensorBoard event file"
+    header = (out / "curve.csv").read_text().splitlines()[0]
+    assert header == "episode,low_level_steps,wall_s,reward,success"
+    # The same folder again without --resume: refused, nothing overwritten.
+    again = _tdhl(*args)
+    assert again.returncode == 2 and "--resume" in again.stderr
+    # --resume with a larger budget goes on from the checkpoint.
+    bigger = str(result["low_level_steps"] + 1)
+    more = _tdhl(*[a if a != "1500" else bigger for a in args], "--resume")
+    assert more.returncode == 0, more.stderr
+    assert json.loads(more.stdout)["episodes"] > result["episodes"]
+    ev = _tdhl(
+        "eval",
+        "--algo",
+        "tdhl",
+        "--checkpoint",
+        str(out / "policy.pt"),
+        "--task",
+        "grasp_place",
+        "--trials",
+        "2",
+        "--disturbance",
+        "none",
+        "--workers",
+        "1",
+        "--json",
+    )
+    assert ev.returncode == 0, ev.stderr
+    summary = json.loads(ev.stdout)
+    assert summary["trials"] == 2 and 0.0 <= summary["success_rate"] <= 1.0
+    wrong = _tdhl(
+        "eval",
+        "--algo",
+        "tdhl",
+        "--checkpoint",
+        str(out / "policy.pt"),
+        "--task",
+        "peg_in_hole",
+        "--trials",
+        "1",
+        "--workers",
+        "1",
+        "--json",
+    )
+    assert wrong.returncode == 2 and "was trained on grasp_place" in wrong.stderr

@@ -110,6 +110,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
     def _end_info(self, info: dict[str, Any]) -> None:
         if self.task.done():
             info.update(self.task.episode_info())
+            info.update(self.task.cell.slip_response.metrics())
 
     def render(self) -> NDArray[np.uint8] | None:
         if self.render_mode != "rgb_array":

@@ -157,8 +157,9 @@ def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) 
         ("slip_events", "slip_events"),
         ("error_m", "error_m"),
         ("low_level_steps", "low_level_steps"),
+        ("adjust_time_ms", "adjust_time_ms"),
     ):
-        mean, half = mean_ci95([float(r[field]) for r in records if field in r])
+        mean, half = mean_ci95([float(r[field]) for r in records if r.get(field) is not None])
         out[key] = mean
         out[f"{key}_ci95"] = half
     succ_times = [float(r["time_s"]) for r in records if r.get("success") and "time_s" in r]

@@ -196,6 +196,58 @@ class TickStats:
 TickListener = Callable[[], None]
 
 
+class SlipResponse:
+    """Strategy adjustment time (paper §4.5): from a slip onset — the tactile slip degree δ rising
+    above τ while the gripper holds something — to the first corrective action: the slip loop
+    raising the grip-force command (eq. 7), or the option ending so the high level re-plans.
+    Onsets whose slip stops before either are not counted (nothing needed adjusting). Times are
+    at control-tick resolution and include the tick the corrective command acts in (a response
+    decided in the tick the slip is sensed counts one tick, 10 ms at 100 Hz)."""
+
+    def __init__(self, threshold_n: float, dt_s: float) -> None:
+        self.threshold_n = threshold_n
+        self.dt_s = dt_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.delays_s: list[float] = []
+        self.grip_responses = 0
+        self._slipping = False
+        self._onset_s: float | None = None
+        self._force_n: float | None = None
+
+    def tick(self, now_s: float, slip_n: float, holding: bool, force_cmd_n: float | None) -> None:
+        slipping = holding and slip_n > self.threshold_n
+        if slipping and not self._slipping:
+            self._onset_s = now_s
+        elif not slipping:
+            self._onset_s = None
+        self._slipping = slipping
+        raised = (
+            force_cmd_n is not None
+            and self._force_n is not None
+            and force_cmd_n > self._force_n + 1e-9
+        )
+        if self._onset_s is not None and raised:
+            self.delays_s.append(now_s - self._onset_s + self.dt_s)
+            self.grip_responses += 1
+            self._onset_s = None
+        self._force_n = force_cmd_n
+
+    def option_ended(self, now_s: float) -> None:
+        if self._onset_s is not None:
+            self.delays_s.append(now_s - self._onset_s + self.dt_s)
+            self._onset_s = None
+
+    def metrics(self) -> dict[str, Any]:
+        d = self.delays_s
+        return {
+            "adjust_time_ms": 1000.0 * float(np.mean(d)) if d else None,
+            "adjust_events": len(d),
+            "adjust_by_grip": self.grip_responses,
+        }
+
+
 class TaskCell:
     """World + table + robot + LAEL + tactile suite + features + estimator + disturbances."""
 
@@ -225,6 +277,7 @@ class TaskCell:
         self.estimator_config = EstimatorConfig(lighting_factor=settings.lighting_factor())
         self.slip_loop = SlipLoop(self.robot, SlipLoopConfig())
         self.slip_loop_on = False
+        self.slip_response = SlipResponse(self.slip_loop.config.threshold_n, self.dt_s)
         self.disturbance = DisturbanceConfig.level(settings.disturbance)
         rng = np.random.default_rng(0)  # replaced per episode
         self.wind = Wind(self.world, rng, self.disturbance.wind) if self.disturbance.wind else None
@@ -279,6 +332,7 @@ class TaskCell:
         self.suite.read(self.world)
         self.features.reset()
         self.peak_pad_force_n = 0.0
+        self.slip_response.reset()
         self.t0_s = self.world.time_s
 
     def close(self) -> None:
@@ -367,6 +421,12 @@ class TaskCell:
         if self.slip_loop_on:
             self.slip_loop.update(float(frame.slip))
             self._force_target_n = self.slip_loop.force_n
+        self.slip_response.tick(
+            self.elapsed_s,
+            float(frame.slip),
+            self.robot.gripper_closing and self._force_target_n is not None,
+            self._force_target_n,
+        )
         trace = frame.truth.normal_force_trace_n
         if trace.shape[1]:
             self.peak_pad_force_n = max(self.peak_pad_force_n, float(trace.max()))
@@ -559,6 +619,7 @@ class Task(ABC):
             event = abort.event
             self._finish(abort.reason)
             r_high = -1.0
+        cell.slip_response.option_ended(cell.elapsed_s)
         st = cell.take_stats()
         r_state = self._potential() - before
         if self._done:

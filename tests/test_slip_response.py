@@ -1,0 +1,33 @@
+"""Strategy adjustment time: slip onset → grip raised by the slip loop, or the option's end."""
+
+from __future__ import annotations
+
+import pytest
+
+from tdhl.tasks.base import SlipResponse
+
+
+def test_grip_response_counts_from_onset_plus_the_acting_tick() -> None:
+    r = SlipResponse(threshold_n=0.2, dt_s=0.01)
+    r.tick(0.00, 0.0, True, 8.0)
+    r.tick(0.01, 0.5, True, 8.0)  # onset, no change yet
+    r.tick(0.02, 0.5, True, 8.0)
+    r.tick(0.03, 0.5, True, 8.4)  # the loop raises the grip
+    m = r.metrics()
+    assert m["adjust_time_ms"] == pytest.approx(30.0)
+    assert m["adjust_events"] == 1 and m["adjust_by_grip"] == 1
+
+
+def test_option_end_is_the_response_without_a_slip_loop_and_stopped_slip_is_not_counted() -> None:
+    r = SlipResponse(threshold_n=0.2, dt_s=0.01)
+    r.tick(0.00, 0.5, True, 8.0)  # onset
+    r.tick(0.01, 0.1, True, 8.0)  # the slip stops by itself: nothing to adjust
+    r.option_ended(0.05)
+    assert r.metrics()["adjust_events"] == 0 and r.metrics()["adjust_time_ms"] is None
+    r.tick(0.10, 0.5, True, 8.0)  # onset, fixed grip
+    r.tick(0.11, 0.6, True, 8.0)
+    r.option_ended(0.25)  # the high level gets to re-plan
+    assert r.metrics()["adjust_time_ms"] == pytest.approx(160.0)
+    r.tick(0.30, 0.9, False, None)  # nothing held: not a slip of a grasp
+    r.option_ended(0.40)
+    assert r.metrics()["adjust_events"] == 1
