@@ -201,3 +201,14 @@ def test_numpy_forward_equals_the_torch_module(fusion: bool) -> None:
     for t in range(4):
         out, hidden = fast.step(tac[0, t], st[0, t], hidden)
         np.testing.assert_allclose(out, logits[0, t].double().numpy(), rtol=1e-4, atol=1e-5)
+
+
+def test_worker_processes_give_the_same_run_as_one_process() -> None:
+    from fake_option_env import make_fake
+
+    cfg = TDHLConfig(**SMALL, feature_episodes=8)
+    serial = TDHLAgent(FakeOptionEnv(), cfg, seed=9).learn(4_000)
+    pooled = TDHLAgent(FakeOptionEnv(), cfg, seed=9, workers=2, env_fn=make_fake).learn(4_000)
+    assert pooled.progress.episodes == serial.progress.episodes
+    assert [r["reward"] for r in pooled.curve] == [r["reward"] for r in serial.curve]
+    assert _same(_weights(serial), _weights(pooled))
