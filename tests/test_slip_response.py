@@ -31,3 +31,26 @@ def test_option_end_is_the_response_without_a_slip_loop_and_stopped_slip_is_not_
     r.tick(0.30, 0.9, False, None)  # nothing held: not a slip of a grasp
     r.option_ended(0.40)
     assert r.metrics()["adjust_events"] == 1
+
+
+def test_env_slip_loop_switch_changes_who_responds() -> None:
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.calibration import make_calibration_agent
+
+    by_grip = {}
+    for slip_loop in (True, False):
+        env = gym.make("tdhl/GraspPlace-v0", slip_loop=slip_loop)
+        try:
+            agent = make_calibration_agent("fixed:grasp_power_light", env)
+            obs, info = env.reset(seed=1)  # an oily metal: the light grasp slips
+            done = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(agent.predict(obs)[0])
+                done = terminated or truncated
+            by_grip[slip_loop] = info["adjust_by_grip"]
+            assert info["adjust_events"] >= 1 and info["adjust_time_ms"] >= 10.0
+        finally:
+            env.close()
+    assert by_grip[True] >= 1 and by_grip[False] == 0
