@@ -212,3 +212,29 @@ def test_worker_processes_give_the_same_run_as_one_process() -> None:
     assert pooled.progress.episodes == serial.progress.episodes
     assert [r["reward"] for r in pooled.curve] == [r["reward"] for r in serial.curve]
     assert _same(_weights(serial), _weights(pooled))
+
+
+@pytest.mark.parametrize("task", ["grasp_place", "slippery_vibration", "peg_in_hole"])
+def test_shipped_policy_loads_and_picks_an_admissible_option(task: str) -> None:
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.registry import make_agent, shipped_policy
+    from tdhl.envs.registration import TASK_ENV_NAMES
+
+    env = gym.make(f"tdhl/{TASK_ENV_NAMES[task]}-v0", disturbance="none")
+    try:
+        try:
+            shipped_policy("tdhl", task)
+        except FileNotFoundError as exc:
+            assert "tdhl train --algo tdhl" in str(exc)
+            with pytest.raises(FileNotFoundError, match="no shipped tdhl policy"):
+                make_agent("tdhl", env)
+            return
+        agent = make_agent("tdhl", env)
+        obs, info = env.reset(seed=0)
+        action, state = agent.predict(obs)
+        assert info["action_mask"][action]
+        assert state.last_action == action
+    finally:
+        env.close()
