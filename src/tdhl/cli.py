@@ -99,6 +99,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         disturbance=args.disturbance,
         lighting=args.lighting,
         checkpoint=args.checkpoint,
+        adaptive=not args.no_adaptive,
     )
     result = evaluate(config, workers=args.workers)
     if args.out:
@@ -239,6 +240,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
     ev.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+    )
+    ev.add_argument(
+        "--no-adaptive",
+        action="store_true",
+        help="options without the slip loop, TDHL-RL without slip re-planning",
     )
     ev.add_argument("--out", default=None, help="also write the result JSON here")
     ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")

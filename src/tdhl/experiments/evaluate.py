@@ -47,6 +47,9 @@ class EvalConfig:
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""
     checkpoint: str | None = None
     """Policy file of a learned agent (default: the shipped one)."""
+    adaptive: bool = True
+    """False: the options run without the eq.-7 slip loop and a TDHL-RL agent without its slip
+    re-planning rule (the adaptive mechanism switched off at test time)."""
 
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
@@ -76,10 +79,13 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
         disturbance=config.disturbance,
         lighting=config.lighting,
         noise_snr_db=config.noise_snr_db,
+        slip_loop=config.adaptive,
     )
     records = []
     try:
         agent = make_agent(config.algo, env, seed=config.seed, checkpoint=config.checkpoint)
+        if not config.adaptive and hasattr(agent, "without_replanning"):
+            agent = agent.without_replanning()
         for i in indices:
             wall0 = time.perf_counter()
             obs, _ = env.reset(seed=config.seed * SEED_STRIDE + int(i))

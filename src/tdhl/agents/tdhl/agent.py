@@ -236,6 +236,12 @@ class TDHLAgent:
             action = int(rng.choice(pi.size, p=pi / pi.sum()))
         return action, TDHLState(hidden, action)
 
+    def without_replanning(self) -> TDHLAgent:
+        """This agent with the slip re-planning rule off (for test-time w/o-AA evaluations)."""
+        self.slip_rule = None
+        self._policy = None
+        return self
+
     # -- reward --------------------------------------------------------------------------------
     def reward_weights(self) -> RewardWeights:
         """ω now: the task's, or (adaptive) shifted toward progress while the task is hard."""
