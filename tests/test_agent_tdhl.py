@@ -238,3 +238,13 @@ def test_shipped_policy_loads_and_picks_an_admissible_option(task: str) -> None:
         assert state.last_action == action
     finally:
         env.close()
+
+
+def test_stochastic_predict_is_seeded() -> None:
+    env = FakeOptionEnv()
+    picks = []
+    for _ in range(2):
+        agent = TDHLAgent(env, TDHLConfig(**SMALL), seed=8)
+        obs, info = env.reset(seed=0)
+        picks.append([agent.predict(obs, None, False, info["action_mask"])[0] for _ in range(20)])
+    assert picks[0] == picks[1] and len(set(picks[0])) > 1

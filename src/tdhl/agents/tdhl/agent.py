@@ -193,6 +193,7 @@ class TDHLAgent:
             else None
         )
         self._policy: Policy | None = None
+        self._predict_rng = np.random.default_rng([self.seed, 11])
 
     # -- acting --------------------------------------------------------------------------------
     def policy(self) -> Policy:
@@ -232,8 +233,7 @@ class TDHLAgent:
         if deterministic:
             action = int(np.argmax(pi))
         else:
-            rng = np.random.default_rng()
-            action = int(rng.choice(pi.size, p=pi / pi.sum()))
+            action = int(self._predict_rng.choice(pi.size, p=pi / pi.sum()))
         return action, TDHLState(hidden, action)
 
     def without_replanning(self) -> TDHLAgent:
