@@ -119,10 +119,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         if not sep:
             raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = json.loads(raw) if raw.strip() else raw
-    if args.no_fusion:
-        overrides["fusion"] = False
-    if args.no_adaptive:
-        overrides["adaptive"] = False
+    if args.no_fusion or args.no_adaptive:
+        if args.algo != "tdhl":
+            raise ValueError("--no-fusion / --no-adaptive are TDHL-RL ablations (--algo tdhl)")
+        if args.no_fusion:
+            overrides["fusion"] = False
+        if args.no_adaptive:
+            overrides["adaptive"] = False
     config = TrainConfig(
         algo=args.algo,
         task=args.task,
@@ -226,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--algo",
         required=True,
-        help="tdhl | oracle | scripted | random | fixed:<option name>",
+        help="tdhl | dqn | ppo | single_modal | oracle | scripted | random | fixed:<option>",
     )
     ev.add_argument(
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
@@ -251,7 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.set_defaults(func=_cmd_eval)
 
     tr = sub.add_parser("train", help="train an agent on a task (checkpoints, curves, resume)")
-    tr.add_argument("--algo", required=True, choices=("tdhl",), help="agent to train")
+    tr.add_argument(
+        "--algo",
+        required=True,
+        choices=("tdhl", "dqn", "ppo", "single_modal"),
+        help="agent to train (flat baselines: dqn, ppo, single_modal)",
+    )
     tr.add_argument("--task", required=True, choices=TASK_NAMES)
     tr.add_argument(
         "--steps", type=int, default=300_000, help="low-level control ticks in total (100 Hz)"

@@ -13,7 +13,17 @@ from typing import Any
 
 from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
 
-LEARNED_ALGOS = ("tdhl",)
+LEARNED_ALGOS = ("tdhl", "dqn", "ppo", "single_modal")
+FLAT_ALGOS = ("dqn", "ppo", "single_modal")
+
+
+def env_for(algo: str) -> tuple[bool, dict[str, Any]]:
+    """(whether ``algo`` acts on the flat env, extra env kwargs it needs)."""
+    if algo in FLAT_ALGOS:
+        from tdhl.agents.sb3 import FLAT_BASELINES, flat_env_kwargs
+
+        return True, flat_env_kwargs(FLAT_BASELINES[algo], {})
+    return False, {}
 
 
 def shipped_policy(algo: str, task: str) -> Path:
@@ -35,6 +45,11 @@ def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None
 
         task = getattr(env, "unwrapped", env).task.name
         return TDHLAgent.load(checkpoint or shipped_policy(algo, task), env)
+    if algo in FLAT_ALGOS:
+        from tdhl.agents.sb3 import FlatBaselineAgent
+
+        task = getattr(env, "unwrapped", env).task.name
+        return FlatBaselineAgent.load(checkpoint or shipped_policy(algo, task), env)
     if checkpoint is not None:
         raise ValueError(f"--checkpoint applies to learned agents {LEARNED_ALGOS}, not {algo!r}")
     if algo in ("oracle", "scripted", "random") or algo.startswith("fixed:"):

@@ -67,13 +67,15 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids in this process)
-    from tdhl.agents.registry import make_agent
+    from tdhl.agents.registry import env_for, make_agent
     from tdhl.envs.registration import TASK_ENV_NAMES
 
     if config.task not in TASK_ENV_NAMES:
         raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    flat, extra = env_for(config.algo)
     env = gym.make(
-        f"tdhl/{TASK_ENV_NAMES[config.task]}-v0",
+        f"tdhl/{TASK_ENV_NAMES[config.task]}{'Flat' if flat else ''}-v0",
+        **extra,
         object_set=config.object_set,
         objects=config.objects,
         disturbance=config.disturbance,
@@ -99,7 +101,8 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
                 action, state = agent.predict(obs, state=state, deterministic=True)
                 obs, reward, terminated, truncated, info = env.step(action)
                 ticks += int(info["low_level_steps"])
-                options.append(str(info["option"]))
+                if "option" in info:
+                    options.append(str(info["option"]))
                 total += float(reward)
             rec = {k: v for k, v in info.items() if _plain(v)}
             rec.update(

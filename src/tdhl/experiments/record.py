@@ -237,15 +237,17 @@ def record_episode(
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids)
-    from tdhl.agents.registry import make_agent
+    from tdhl.agents.registry import env_for, make_agent
     from tdhl.envs.registration import TASK_ENV_NAMES
 
     if task not in TASK_ENV_NAMES:
         raise ValueError(f"unknown task {task!r}; known: {', '.join(TASK_ENV_NAMES)}")
     if not 1 <= fps <= 100:
         raise ValueError(f"fps must be within 1..100, got {fps}")
+    flat, extra = env_for(algo)
     env = gym.make(
-        f"tdhl/{TASK_ENV_NAMES[task]}-v0",
+        f"tdhl/{TASK_ENV_NAMES[task]}{'Flat' if flat else ''}-v0",
+        **extra,
         disturbance=disturbance,
         object_set=object_set,
         objects=objects,
@@ -274,7 +276,8 @@ def record_episode(
         while not done:
             action, state = agent.predict(obs, state=state)
             obs, _, terminated, truncated, info = env.step(action)
-            options.append(str(info["option"]))
+            if "option" in info:
+                options.append(str(info["option"]))
             done = bool(terminated or truncated)
         frames.append(base.render())  # type: ignore[arg-type]
     finally:

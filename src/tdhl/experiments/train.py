@@ -28,7 +28,9 @@ from typing import Any
 
 from tdhl.util import atomic_write_json, atomic_write_text
 
-TRAINABLE_ALGOS = ("tdhl",)
+TRAINABLE_ALGOS = ("tdhl", "dqn", "ppo", "single_modal")
+FLAT_SAVE_EVERY = 20_000
+"""Flat baselines: control ticks between two checkpoints."""
 
 
 @dataclass(frozen=True)
@@ -36,7 +38,7 @@ class TrainConfig:
     """One training run."""
 
     algo: str
-    """``tdhl`` (TDHL-RL)."""
+    """``tdhl`` (TDHL-RL) or a flat baseline ``dqn`` | ``ppo`` | ``single_modal``."""
     task: str
     """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
     out: str
@@ -104,6 +106,22 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training run; returns the summary written to ``run.json``."""
+    if config.algo != "tdhl":
+        return _train_flat(config)
+    return _train_tdhl(config)
+
+
+def _check_out(config: TrainConfig, ckpt: Path) -> None:
+    if ckpt.exists() and not config.resume:
+        raise FileExistsError(
+            f"{ckpt.parent} already holds a run ({ckpt.name}); pass --resume to go on, "
+            "or a new --out"
+        )
+    if config.resume and not ckpt.exists():
+        raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
+
+
+def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401
@@ -116,12 +134,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
         raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
     out = Path(config.out)
     ckpt = out / "checkpoint.pt"
-    if ckpt.exists() and not config.resume:
-        raise FileExistsError(
-            f"{out} already holds a run ({ckpt.name}); pass --resume to go on, or a new --out"
-        )
-    if config.resume and not ckpt.exists():
-        raise FileNotFoundError(f"--resume: no checkpoint at {ckpt}")
+    _check_out(config, ckpt)
     agent_config = TDHLConfig.from_dict(config.agent)
     env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}-v0"
     env = gym.make(env_id, **env_kwargs(config, agent_config.adaptive))
@@ -208,3 +221,122 @@ def _progress_bar(config: TrainConfig, start: int) -> Any:
         file=sys.stderr,
         desc=f"train {config.algo} {config.task}",
     )
+
+
+def _read_curve(path: Path) -> list[dict[str, Any]]:
+    if not path.exists():
+        return []
+    with path.open() as fh:
+        return [
+            {
+                "episode": int(r["episode"]),
+                "low_level_steps": int(r["low_level_steps"]),
+                "wall_s": float(r["wall_s"]),
+                "reward": float(r["reward"]),
+                "success": int(r["success"]),
+            }
+            for r in csv.DictReader(fh)
+        ]
+
+
+def _train_flat(config: TrainConfig) -> dict[str, Any]:
+    """DQN / PPO / Single-Modal RL on the flat env (one process; ``workers`` is not used).
+    Checkpoints every :data:`FLAT_SAVE_EVERY` ticks; ``--resume`` reloads the model and the
+    normaliser (DQN without its replay buffer, so a resumed DQN run is not bit-identical to an
+    uninterrupted one)."""
+    import time
+    from dataclasses import replace
+
+    import gymnasium as gym
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.sb3 import FLAT_BASELINES, FlatBaselineAgent, flat_env_kwargs
+    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.util import cap_threads
+
+    cap_threads(1)
+    if config.task not in TASK_ENV_NAMES:
+        raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    overrides = dict(config.agent)
+    for key in ("net_arch", "modalities"):
+        if overrides.get(key) is not None:
+            overrides[key] = tuple(overrides[key])
+    try:
+        agent_config = replace(FLAT_BASELINES[config.algo], **overrides)
+    except TypeError as exc:
+        raise ValueError(f"bad --set for {config.algo}: {exc}") from None
+    out = Path(config.out)
+    ckpt = out / "checkpoint.zip"
+    _check_out(config, ckpt)
+    env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}Flat-v0"
+    kwargs = flat_env_kwargs(agent_config, env_kwargs(config, adaptive=True))
+    env = gym.make(env_id, **kwargs)
+    try:
+        if config.resume:
+            agent = FlatBaselineAgent.load(ckpt, env)
+        else:
+            agent = FlatBaselineAgent(config.algo, env, agent_config, seed=config.seed)
+        out.mkdir(parents=True, exist_ok=True)
+        curve = _read_curve(out / "curve.csv") if config.resume else []
+        wall_offset = curve[-1]["wall_s"] if curve else 0.0
+        writer = _tensorboard(out / "tb", purge_step=len(curve))
+        bar = _progress_bar(config, int(agent.model.num_timesteps))
+        t0 = time.perf_counter()
+
+        def save() -> None:
+            agent.save(ckpt)
+            agent.save(out / "policy.zip")
+            atomic_write_text(out / "curve.csv", _csv(curve))
+            if writer is not None:
+                writer.flush()
+
+        class _Log(BaseCallback):
+            def _on_step(self) -> bool:
+                steps = int(self.model.num_timesteps)
+                for info in self.locals.get("infos", []):
+                    if "episode" in info:
+                        row = {
+                            "episode": len(curve) + 1,
+                            "low_level_steps": steps,
+                            "wall_s": round(wall_offset + time.perf_counter() - t0, 3),
+                            "reward": float(info["episode"]["r"]),
+                            "success": int(bool(info.get("success", False))),
+                        }
+                        curve.append(row)
+                        if writer is not None:
+                            writer.add_scalar("episode/reward", row["reward"], row["episode"])
+                            writer.add_scalar("episode/success", row["success"], row["episode"])
+                if steps % FLAT_SAVE_EVERY == 0:
+                    save()
+                if bar is not None and steps % 100 == 0:
+                    bar.n = min(steps, config.steps)
+                    bar.refresh()
+                return True
+
+        agent.learn(config.steps, callback=_Log())
+        save()
+        if writer is not None:
+            writer.close()
+        if bar is not None:
+            bar.close()
+        recent = [r["success"] for r in curve[-50:]]
+        summary: dict[str, Any] = {
+            **asdict(config),
+            "env_id": env_id,
+            "env_kwargs": kwargs,
+            "agent_config": asdict(agent.config),
+            "progress": {
+                "episodes": len(curve),
+                "low_level_steps": int(agent.model.num_timesteps),
+                "updates": int(getattr(agent.model, "_n_updates", 0)),
+                "wall_s": wall_offset + time.perf_counter() - t0,
+            },
+            "recent_success_rate": sum(recent) / len(recent) if recent else None,
+            "checkpoint": str(ckpt),
+            "policy": str(out / "policy.zip"),
+        }
+        atomic_write_json(out / "run.json", summary)
+        return summary
+    finally:
+        env.close()

@@ -1,0 +1,320 @@
+"""Flat baselines from stable-baselines3 (paper §4.4, Table 1): DQN, PPO and Single-Modal RL.
+
+All three act on the flat envs (``tdhl/...Flat-v0``: one step = one 100 Hz control tick), see the
+same observation ``Dict`` as TDHL-RL (Single-Modal RL: the pressure features only) and are
+trained on the same clock (low-level steps). Observations are normalised by SB3's
+``VecNormalize`` (running mean/std; its statistics are saved with the model).
+
+* DQN: a discretised action set (:class:`DiscreteFlatActions`: 7 TCP motions × {open, light,
+  firm} grip = 21 actions), lr 1e-3, γ 0.9, batch 32, MLP 128-64 ReLU, ε 0.1 decaying ×0.99 per
+  episode;
+* PPO: the continuous [vx, vy, vz, ω_yaw, grip] action, lr 3e-4, γ 0.95, clip 0.2, minibatch 64,
+  MLP 256-128 Tanh;
+* Single-Modal RL: DQN's learner on pressure-only observations, γ 0.9, batch 32, 128-64 ReLU,
+  ε 0.1 decaying ×0.99 (Table 1's column).
+
+The wrappers and hyper-parameters are the paper's; everything else is SB3's defaults, named in
+:class:`FlatBaselineConfig`.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from tdhl.util import atomic_write_bytes
+
+_MOTIONS = np.array(
+    [
+        [0, 0, 0],
+        [1, 0, 0],
+        [-1, 0, 0],
+        [0, 1, 0],
+        [0, -1, 0],
+        [0, 0, 1],
+        [0, 0, -1],
+    ],
+    dtype=np.float32,
+)
+_GRIPS = np.array([-1.0, (8.0 - 3.0) / 87.0, (25.0 - 3.0) / 87.0], dtype=np.float32)
+"""Flat grip commands: open, 8 N, 25 N (the flat env closes with 3 + grip·87 N)."""
+
+
+class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
+    """Discrete(21) → the flat env's Box action: motion k (stay, ±x, ±y, ±z at full speed) and
+    grip g (open, 8 N, 25 N) for action ``3·k + g``; yaw stays fixed."""
+
+    n_actions = len(_MOTIONS) * len(_GRIPS)
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self.action_space = spaces.Discrete(self.n_actions)  # type: ignore[assignment]
+
+    def action(self, action: int) -> NDArray[np.float32]:
+        a = int(action)
+        if not 0 <= a < self.n_actions:
+            raise ValueError(f"discrete flat action must be in 0..{self.n_actions - 1}, got {a}")
+        k, g = divmod(a, len(_GRIPS))
+        out = np.zeros(5, dtype=np.float32)
+        out[:3] = _MOTIONS[k]
+        out[4] = _GRIPS[g]
+        return out
+
+
+@dataclass(frozen=True)
+class FlatBaselineConfig:
+    """Hyper-parameters of one flat baseline (defaults: Table 1's DQN column)."""
+
+    learner: str = "dqn"
+    """``dqn`` (discrete actions) or ``ppo`` (continuous)."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    gamma: float = 0.9
+    """discount per control tick."""
+    batch_size: int = 32
+    """minibatch size."""
+    net_arch: tuple[int, ...] = (128, 64)
+    """MLP layer sizes."""
+    activation: str = "relu"
+    """``relu`` or ``tanh``."""
+    epsilon: float = 0.1
+    """DQN: initial ε."""
+    epsilon_decay: float = 0.99
+    """DQN: ε multiplies by this after every episode."""
+    clip: float = 0.2
+    """PPO: clip range."""
+    n_steps: int = 1024
+    """PPO: rollout length per update (control ticks)."""
+    buffer_size: int = 100_000
+    """DQN: replay capacity (transitions)."""
+    learning_starts: int = 1000
+    """DQN: transitions before the first update."""
+    target_update_interval: int = 1000
+    """DQN: steps between target-network copies."""
+    modalities: tuple[str, ...] | None = None
+    """tactile modalities in the observation (None: all; Single-Modal RL: pressure only)."""
+    extra: dict[str, Any] = field(default_factory=dict)
+    """further keyword arguments for the SB3 constructor."""
+
+    def __post_init__(self) -> None:
+        if self.learner not in ("dqn", "ppo"):
+            raise ValueError(f"FlatBaselineConfig.learner must be dqn or ppo, got {self.learner!r}")
+        if self.activation not in ("relu", "tanh"):
+            raise ValueError(
+                f"FlatBaselineConfig.activation must be relu or tanh, got {self.activation!r}"
+            )
+        for name in ("batch_size", "n_steps", "buffer_size", "target_update_interval"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(
+                    f"FlatBaselineConfig.{name} must be an integer >= 1, got {value!r}"
+                )
+        for name in ("lr", "gamma", "epsilon", "epsilon_decay", "clip"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
+                raise ValueError(f"FlatBaselineConfig.{name} must be in [0, 1], got {value!r}")
+
+
+FLAT_BASELINES: dict[str, FlatBaselineConfig] = {
+    "dqn": FlatBaselineConfig(),
+    "ppo": FlatBaselineConfig(
+        learner="ppo", lr=3e-4, gamma=0.95, batch_size=64, net_arch=(256, 128), activation="tanh"
+    ),
+    "single_modal": FlatBaselineConfig(modalities=("pressure",)),
+}
+"""Table 1's columns, by ``--algo`` name."""
+
+
+def flat_env_kwargs(config: FlatBaselineConfig, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    out = dict(env_kwargs)
+    if config.modalities is not None:
+        out["modalities"] = tuple(config.modalities)
+    return out
+
+
+class FlatBaselineAgent:
+    """A stable-baselines3 learner behind the tdhl :class:`~tdhl.agents.base.Agent` protocol.
+
+    Args:
+        algo: ``dqn`` | ``ppo`` | ``single_modal`` (names the Table 1 column).
+        env: a flat tdhl env (``gymnasium.make("tdhl/GraspPlaceFlat-v0", ...)``) with the
+            config's modalities; the agent wraps it (discrete actions, normalisation) for SB3.
+        config: hyper-parameters (default: Table 1's for ``algo``).
+        seed: SB3's seed (network initialisation, exploration, env resets).
+    """
+
+    def __init__(
+        self,
+        algo: str,
+        env: gym.Env[Any, Any],
+        config: FlatBaselineConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        if algo not in FLAT_BASELINES:
+            raise ValueError(f"unknown flat baseline {algo!r}; known: {sorted(FLAT_BASELINES)}")
+        self.algo = algo
+        self.config = config or FLAT_BASELINES[algo]
+        self.seed = int(seed)
+        self.env = env
+        self.episodes = 0
+        self.model, self.vec = self._build(env)
+
+    # -- construction --------------------------------------------------------------------------
+    def _wrap(self, env: gym.Env[Any, Any]) -> Any:
+        from stable_baselines3.common.monitor import Monitor
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        agent = self
+
+        class _Count(gym.Wrapper[Any, Any, Any, Any]):
+            def reset(self, **kwargs: Any) -> Any:
+                agent.episodes += 1
+                return self.env.reset(**kwargs)
+
+        def make() -> gym.Env[Any, Any]:
+            wrapped: gym.Env[Any, Any] = _Count(env)
+            if self.config.learner == "dqn":
+                wrapped = DiscreteFlatActions(wrapped)
+            return Monitor(wrapped)
+
+        vec = VecNormalize(DummyVecEnv([make]), norm_obs=True, norm_reward=False, clip_obs=10.0)
+        vec.seed(self.seed)
+        return vec
+
+    def _build(self, env: gym.Env[Any, Any]) -> tuple[Any, Any]:
+        import torch
+        from stable_baselines3 import DQN, PPO
+
+        cfg = self.config
+        vec = self._wrap(env)
+        act = torch.nn.ReLU if cfg.activation == "relu" else torch.nn.Tanh
+        policy_kwargs = {"net_arch": list(cfg.net_arch), "activation_fn": act}
+        common: dict[str, Any] = {
+            "learning_rate": cfg.lr,
+            "gamma": cfg.gamma,
+            "batch_size": cfg.batch_size,
+            "policy_kwargs": policy_kwargs,
+            "seed": self.seed,
+            "device": "cpu",
+            "verbose": 0,
+            **cfg.extra,
+        }
+        model: Any
+        if cfg.learner == "dqn":
+            model = DQN(
+                "MultiInputPolicy",
+                vec,
+                buffer_size=cfg.buffer_size,
+                learning_starts=cfg.learning_starts,
+                target_update_interval=cfg.target_update_interval,
+                exploration_initial_eps=cfg.epsilon,
+                **common,
+            )
+            # Table 1's ε decays per episode (×0.99), not linearly over the budget.
+            model.exploration_schedule = lambda _progress: (
+                cfg.epsilon * cfg.epsilon_decay ** max(self.episodes - 1, 0)
+            )
+        else:
+            model = PPO(
+                "MultiInputPolicy",
+                vec,
+                n_steps=cfg.n_steps,
+                clip_range=cfg.clip,
+                **common,
+            )
+        return model, vec
+
+    # -- Agent protocol ------------------------------------------------------------------------
+    def learn(self, total_steps: int, callback: Any = None) -> FlatBaselineAgent:
+        """Train until ``total_steps`` control ticks in all (SB3 counts one tick per step)."""
+        remaining = int(total_steps) - int(self.model.num_timesteps)
+        if remaining > 0:
+            self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
+        return self
+
+    def predict(
+        self, obs: dict[str, Any], state: Any = None, deterministic: bool = True
+    ) -> tuple[NDArray[np.float32], Any]:
+        """One flat action (the env's Box action, also for DQN) for one observation."""
+        batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
+        norm = self.vec.normalize_obs(batch)
+        action, _ = self.model.predict(norm, deterministic=deterministic)
+        a = np.asarray(action).reshape(-1)
+        if self.config.learner == "dqn":
+            k, g = divmod(int(a[0]), len(_GRIPS))
+            out = np.zeros(5, dtype=np.float32)
+            out[:3] = _MOTIONS[k]
+            out[4] = _GRIPS[g]
+            return out, state
+        return np.clip(a.astype(np.float32), -1.0, 1.0), state
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """One zip: SB3's model zip, the normaliser statistics and the config, atomically."""
+        model_buf = io.BytesIO()
+        self.model.save(model_buf)
+        import pickle
+
+        stats = pickle.dumps(
+            {
+                "obs_rms": self.vec.obs_rms,
+                "episodes": self.episodes,
+                "algo": self.algo,
+                "seed": self.seed,
+                "config": asdict(self.config),
+            }
+        )
+        out = io.BytesIO()
+        with zipfile.ZipFile(out, "w") as zf:
+            zf.writestr("model.zip", model_buf.getvalue())
+            zf.writestr("tdhl.pkl", stats)
+        return atomic_write_bytes(path, out.getvalue())
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], env: gym.Env[Any, Any]) -> FlatBaselineAgent:
+        import pickle
+
+        from stable_baselines3 import DQN, PPO
+
+        p = Path(path)
+        try:
+            with zipfile.ZipFile(p) as zf:
+                model_bytes = zf.read("model.zip")
+                meta = pickle.loads(zf.read("tdhl.pkl"))
+        except FileNotFoundError:
+            raise FileNotFoundError(f"no flat-baseline checkpoint at {p}") from None
+        except (zipfile.BadZipFile, KeyError) as exc:
+            raise ValueError(f"{p} is not a tdhl flat-baseline checkpoint: {exc}") from exc
+        cfg_d = dict(meta["config"])
+        cfg_d["net_arch"] = tuple(cfg_d["net_arch"])
+        if cfg_d.get("modalities") is not None:
+            cfg_d["modalities"] = tuple(cfg_d["modalities"])
+        config = FlatBaselineConfig(**cfg_d)
+        agent = cls(str(meta["algo"]), env, config, int(meta["seed"]))
+        learner = DQN if config.learner == "dqn" else PPO
+        agent.model = learner.load(io.BytesIO(model_bytes), env=agent.vec, device="cpu")
+        agent.vec.obs_rms = meta["obs_rms"]
+        agent.episodes = int(meta["episodes"])
+        if config.learner == "dqn":
+            cfg = config
+            agent.model.exploration_schedule = lambda _p: (
+                cfg.epsilon * cfg.epsilon_decay ** max(agent.episodes - 1, 0)
+            )
+        return agent
+
+
+__all__ = [
+    "FLAT_BASELINES",
+    "DiscreteFlatActions",
+    "FlatBaselineAgent",
+    "FlatBaselineConfig",
+    "flat_env_kwargs",
+]

@@ -1,0 +1,101 @@
+"""Flat baselines (DQN, PPO, Single-Modal RL) behind the Agent protocol."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tdhl  # noqa: F401
+from tdhl.agents.sb3 import (
+    FLAT_BASELINES,
+    DiscreteFlatActions,
+    FlatBaselineAgent,
+    FlatBaselineConfig,
+    flat_env_kwargs,
+)
+
+
+def test_discrete_actions_cover_motions_times_grips() -> None:
+    env = DiscreteFlatActions(gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none"))
+    try:
+        assert env.action_space.n == 21
+        up_firm = env.action(3 * 5 + 2)
+        np.testing.assert_allclose(up_firm[:4], [0, 0, 1, 0])
+        assert 3 + up_firm[4] * 87 == pytest.approx(25.0, abs=1e-4)
+        assert env.action(0)[4] < 0  # stay, open
+        with pytest.raises(ValueError, match=r"0\.\.20"):
+            env.action(21)
+    finally:
+        env.close()
+
+
+def test_config_presets_follow_table_1_and_bad_values_are_named() -> None:
+    assert FLAT_BASELINES["dqn"].gamma == 0.9 and FLAT_BASELINES["dqn"].net_arch == (128, 64)
+    ppo = FLAT_BASELINES["ppo"]
+    assert (ppo.lr, ppo.gamma, ppo.clip, ppo.batch_size) == (3e-4, 0.95, 0.2, 64)
+    assert ppo.net_arch == (256, 128) and ppo.activation == "tanh"
+    assert FLAT_BASELINES["single_modal"].modalities == ("pressure",)
+    with pytest.raises(ValueError, match=r"FlatBaselineConfig\.learner"):
+        FlatBaselineConfig(learner="sac")
+    with pytest.raises(ValueError, match=r"FlatBaselineConfig\.batch_size"):
+        FlatBaselineConfig(batch_size=0)
+
+
+@pytest.mark.parametrize("algo", ["dqn", "ppo", "single_modal"])
+def test_learn_save_load_predict_equal(algo: str, tmp_path: Path) -> None:
+    cfg = replace(FLAT_BASELINES[algo], learning_starts=20, n_steps=64, batch_size=16)
+    env = gym.make("tdhl/GraspPlaceFlat-v0", **flat_env_kwargs(cfg, {"disturbance": "none"}))
+    try:
+        agent = FlatBaselineAgent(algo, env, cfg, seed=0).learn(100)
+        assert agent.model.num_timesteps >= 100
+        if algo == "single_modal":  # pressure features only
+            assert env.observation_space["tactile"].shape[0] < 100
+        path = agent.save(tmp_path / "a.zip")
+        loaded = FlatBaselineAgent.load(path, env)
+        obs, _ = env.reset(seed=4)
+        for _ in range(3):
+            a1, _ = agent.predict(obs)
+            a2, _ = loaded.predict(obs)
+            np.testing.assert_allclose(a1, a2)
+            assert a1.shape == (5,) and np.all(np.abs(a1) <= 1.0)
+            obs, *_ = env.step(a1)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="not a tdhl flat-baseline checkpoint"):
+        (tmp_path / "junk.zip").write_bytes(b"junk")
+        FlatBaselineAgent.load(tmp_path / "junk.zip", env)
+
+
+def test_train_and_eval_cli_for_a_flat_baseline(tmp_path: Path) -> None:
+    def tdhl_cli(*args: str) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [sys.executable, "-m", "tdhl.cli", *args], capture_output=True, text=True, timeout=600
+        )
+
+    out = tmp_path / "dqn"
+    args = ["train", "--algo", "dqn", "--task", "grasp_place", "--steps", "150", "--out", str(out)]
+    args += ["--disturbance", "none", "--set", "learning_starts=50", "--json", "--quiet"]
+    proc = tdhl_cli(*args)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["low_level_steps"] >= 150
+    for name in ("checkpoint.zip", "policy.zip", "curve.csv", "run.json"):
+        assert (out / name).is_file(), name
+    assert tdhl_cli(*args).returncode == 2  # the folder holds a run: --resume or a new --out
+    bad = tdhl_cli(
+        "train",
+        "--algo",
+        "dqn",
+        "--task",
+        "grasp_place",
+        "--out",
+        str(tmp_path / "x"),
+        "--no-fusion",
+    )
+    assert bad.returncode == 2 and "TDHL-RL ablations" in bad.stderr
