@@ -182,13 +182,15 @@ def test_ablation_switches() -> None:
     assert full.reward_weights().state == pytest.approx(0.2)
 
 
-@pytest.mark.parametrize("fusion", [True, False])
-def test_numpy_forward_equals_the_torch_module(fusion: bool) -> None:
+@pytest.mark.parametrize(
+    ("fusion", "mode"), [(True, "attention"), (False, "attention"), (True, "concat")]
+)
+def test_numpy_forward_equals_the_torch_module(fusion: bool, mode: str) -> None:
     from tdhl.agents.tdhl.network import HPDLNetwork, NumpyHPDL
 
     torch.manual_seed(0)
     dims = {"pressure": 6, "texture": 4, "temperature": 3}
-    net = HPDLNetwork(dims, 5, 7, TDHLConfig(**SMALL, fusion=fusion)).eval()
+    net = HPDLNetwork(dims, 5, 7, TDHLConfig(**SMALL, fusion=fusion, fusion_mode=mode)).eval()
     for p in net.parameters():  # non-trivial weights everywhere (the last layer starts ~0)
         torch.nn.init.normal_(p, 0.0, 0.5)
     fast = NumpyHPDL(net)
@@ -248,3 +250,22 @@ def test_stochastic_predict_is_seeded() -> None:
         obs, info = env.reset(seed=0)
         picks.append([agent.predict(obs, None, False, info["action_mask"])[0] for _ in range(20)])
     assert picks[0] == picks[1] and len(set(picks[0])) > 1
+
+
+def test_hlrl_preset_is_the_traditional_baseline(tmp_path: Path) -> None:
+    from tdhl.agents.tdhl import HLRL_CONFIG
+
+    assert HLRL_CONFIG.fusion_mode == "concat" and not HLRL_CONFIG.adaptive
+    assert HLRL_CONFIG.hidden == (256, 128) and HLRL_CONFIG.epsilon == 0.0
+    assert HLRL_CONFIG.batch_size == 256 and HLRL_CONFIG.gamma == 0.95
+    env = FakeOptionEnv()
+    agent = TDHLAgent(env, replace_config(HLRL_CONFIG), seed=0).learn(2_000)
+    assert agent.slip_rule is None
+    path = agent.save(tmp_path / "h.pt")
+    assert TDHLAgent.peek_config(path).fusion_mode == "concat"
+
+
+def replace_config(cfg: TDHLConfig) -> TDHLConfig:
+    from dataclasses import replace
+
+    return replace(cfg, batch_size=16, round_episodes=8, d_model=8, lstm_hidden=8)

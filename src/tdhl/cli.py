@@ -120,7 +120,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = json.loads(raw) if raw.strip() else raw
     if args.no_fusion or args.no_adaptive:
-        if args.algo != "tdhl":
+        if args.algo not in ("tdhl", "hlrl"):
             raise ValueError("--no-fusion / --no-adaptive are TDHL-RL ablations (--algo tdhl)")
         if args.no_fusion:
             overrides["fusion"] = False
@@ -229,7 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--algo",
         required=True,
-        help="tdhl | dqn | ppo | single_modal | oracle | scripted | random | fixed:<option>",
+        help="tdhl | hlrl | dqn | ppo | single_modal | oracle | scripted | random | fixed:<option>",
     )
     ev.add_argument(
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
@@ -257,8 +257,8 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "--algo",
         required=True,
-        choices=("tdhl", "dqn", "ppo", "single_modal"),
-        help="agent to train (flat baselines: dqn, ppo, single_modal)",
+        choices=("tdhl", "hlrl", "dqn", "ppo", "single_modal"),
+        help="tdhl (TDHL-RL), hlrl (Traditional HL-RL), flat baselines dqn, ppo, single_modal",
     )
     tr.add_argument("--task", required=True, choices=TASK_NAMES)
     tr.add_argument(

@@ -13,7 +13,7 @@ from typing import Any
 
 from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
 
-LEARNED_ALGOS = ("tdhl", "dqn", "ppo", "single_modal")
+LEARNED_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal")
 FLAT_ALGOS = ("dqn", "ppo", "single_modal")
 
 
@@ -40,7 +40,7 @@ def shipped_policy(algo: str, task: str) -> Path:
 
 def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None) -> Any:
     """An agent bound to ``env`` that follows the :class:`~tdhl.agents.base.Agent` protocol."""
-    if algo == "tdhl":
+    if algo in ("tdhl", "hlrl"):
         from tdhl.agents.tdhl import TDHLAgent
 
         task = getattr(env, "unwrapped", env).task.name

@@ -73,6 +73,13 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
     if config.task not in TASK_ENV_NAMES:
         raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
     flat, extra = env_for(config.algo)
+    slip_loop = config.adaptive
+    if config.algo in ("tdhl", "hlrl"):  # the options run as the agent was trained (w/o AA)
+        from tdhl.agents.registry import shipped_policy
+        from tdhl.agents.tdhl import TDHLAgent
+
+        path = config.checkpoint or shipped_policy(config.algo, config.task)
+        slip_loop = slip_loop and TDHLAgent.peek_config(path).adaptive
     env = gym.make(
         f"tdhl/{TASK_ENV_NAMES[config.task]}{'Flat' if flat else ''}-v0",
         **extra,
@@ -81,7 +88,7 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
         disturbance=config.disturbance,
         lighting=config.lighting,
         noise_snr_db=config.noise_snr_db,
-        slip_loop=config.adaptive,
+        slip_loop=slip_loop,
     )
     records = []
     try:

@@ -28,7 +28,7 @@ from typing import Any
 
 from tdhl.util import atomic_write_json, atomic_write_text
 
-TRAINABLE_ALGOS = ("tdhl", "dqn", "ppo", "single_modal")
+TRAINABLE_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal")
 FLAT_SAVE_EVERY = 20_000
 """Flat baselines: control ticks between two checkpoints."""
 
@@ -38,7 +38,8 @@ class TrainConfig:
     """One training run."""
 
     algo: str
-    """``tdhl`` (TDHL-RL) or a flat baseline ``dqn`` | ``ppo`` | ``single_modal``."""
+    """``tdhl`` (TDHL-RL), ``hlrl`` (Traditional HL-RL) or a flat baseline ``dqn`` | ``ppo`` |
+    ``single_modal``."""
     task: str
     """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
     out: str
@@ -106,7 +107,7 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training run; returns the summary written to ``run.json``."""
-    if config.algo != "tdhl":
+    if config.algo not in ("tdhl", "hlrl"):
         return _train_flat(config)
     return _train_tdhl(config)
 
@@ -125,7 +126,7 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401
-    from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
+    from tdhl.agents.tdhl import HLRL_CONFIG, TDHLAgent, TDHLConfig
     from tdhl.envs.registration import TASK_ENV_NAMES
     from tdhl.util import cap_threads
 
@@ -135,7 +136,8 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     out = Path(config.out)
     ckpt = out / "checkpoint.pt"
     _check_out(config, ckpt)
-    agent_config = TDHLConfig.from_dict(config.agent)
+    base = HLRL_CONFIG if config.algo == "hlrl" else TDHLConfig()
+    agent_config = TDHLConfig.from_dict({**base.to_dict(), **config.agent})
     env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}-v0"
     env = gym.make(env_id, **env_kwargs(config, agent_config.adaptive))
     try:

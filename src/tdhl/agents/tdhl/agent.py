@@ -480,6 +480,13 @@ class TDHLAgent:
         torch.save(self._payload(with_training), buf)
         return atomic_write_bytes(path, buf.getvalue())
 
+    @staticmethod
+    def peek_config(path: str | os.PathLike[str]) -> TDHLConfig:
+        """The config a checkpoint was trained with (e.g. to build its env: w/o AA runs the
+        options without the slip loop)."""
+        data = torch.load(Path(path), map_location="cpu", weights_only=True)
+        return TDHLConfig.from_dict(data["config"])
+
     @classmethod
     def load(
         cls,

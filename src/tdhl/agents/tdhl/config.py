@@ -68,6 +68,9 @@ class TDHLConfig:
     # -- ablation switches (paper §4.5.3) ----------------------------------------------------------
     fusion: bool = True
     """multimodal attention fusion; False = w/o MF: pressure features only, no attention."""
+    fusion_mode: str = "attention"
+    """how modality codes combine: ``attention`` (eq. 2) or ``concat`` (side by side, no
+    attention: the Traditional HL-RL baseline)."""
     adaptive: bool = True
     """adaptive mechanism; False = w/o AA: fixed ω, no slip loop, no slip re-planning."""
 
@@ -101,6 +104,10 @@ class TDHLConfig:
             _unit(name, getattr(self, name))
         for name in ("lr", "value_coef", "entropy_coef", "max_grad_norm", "replan_slip_n"):
             _unit(name, getattr(self, name), 0.0, 1e6)
+        if self.fusion_mode not in ("attention", "concat"):
+            raise ValueError(
+                f"TDHLConfig.fusion_mode must be attention or concat, got {self.fusion_mode!r}"
+            )
         if self.lr <= 0:
             raise ValueError(f"TDHLConfig.lr must be > 0, got {self.lr!r}")
 
@@ -119,3 +126,11 @@ class TDHLConfig:
         if "hidden" in kwargs:
             kwargs["hidden"] = tuple(int(h) for h in kwargs["hidden"])
         return cls(**kwargs)
+
+
+HLRL_CONFIG = TDHLConfig(
+    hidden=(256, 128), fusion_mode="concat", adaptive=False, epsilon=0.0, feature_episodes=0
+)
+"""Traditional HL-RL (paper §4.4, Table 1): the same options and learner, the modalities'
+codes concatenated without attention, no adaptive mechanism, no ε-greedy, π_H 256-128 ReLU,
+lr 1e-3, γ 0.95, batch 256."""

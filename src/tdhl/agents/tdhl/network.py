@@ -97,8 +97,10 @@ class HPDLNetwork(nn.Module):
             {m: TemporalEncoder(self.dims[m], d, config.lstm_hidden) for m in mods}
         )
         self.fusion = AttentionFusion({m: d for m in mods}, d, single_modal=not config.fusion)
-        self.actor = _mlp(d + state_dim, config.hidden, n_options)
-        self.critic = _mlp(d + state_dim, (128, 64), 1)
+        self.concat = config.fusion_mode == "concat"
+        fused_dim = d * len(mods) if self.concat else d
+        self.actor = _mlp(fused_dim + state_dim, config.hidden, n_options)
+        self.critic = _mlp(fused_dim + state_dim, (128, 64), 1)
         # Small last layer: a near-uniform initial π_H (every option gets tried).
         last = self.actor[-1]
         assert isinstance(last, nn.Linear)
@@ -124,9 +126,15 @@ class HPDLNetwork(nn.Module):
             codes[m], new_hidden[m] = encoder.forward_steps(
                 parts[m], None if hidden is None else hidden[m]
             )
-        fused = self.fusion(codes)
-        alpha = self.fusion.last_alpha
-        assert alpha is not None
+        if self.concat:  # Traditional HL-RL: side by side, no attention (α shown uniform)
+            fused = torch.cat([codes[m] for m in self.modalities], dim=-1)
+            n = len(self.modalities)
+            alpha = torch.full((*fused.shape[:-1], n), 1.0 / n)
+        else:
+            fused = self.fusion(codes)
+            alpha_or_none = self.fusion.last_alpha
+            assert alpha_or_none is not None
+            alpha = alpha_or_none
         x = torch.cat([fused, state], dim=-1)
         logits = self.actor(x)
         value = self.critic(x).squeeze(-1)
@@ -164,6 +172,7 @@ class NumpyHPDL:
         self.modalities = net.modalities
         self.dims = net.dims
         self.single_modal = net.fusion.single_modal
+        self.concat = net.concat
         offsets, start = {}, 0
         for m in MODALITIES:
             offsets[m] = (start, start + self.dims[m])
@@ -211,10 +220,16 @@ class NumpyHPDL:
             c = _sigmoid(f) * c + _sigmoid(i) * np.tanh(g)
             h = _sigmoid(o) * np.tanh(c)
             new_hidden[m] = (h, c)
-            feats.append(f_w @ (p_w @ h + p_b) + f_b)
+            code = p_w @ h + p_b
+            if self.concat:
+                feats.append(code)
+                continue
+            feats.append(f_w @ code + f_b)
             scores.append(float(feats[-1] @ att))
         stacked = np.stack(feats)
-        if self.single_modal:
+        if self.concat:
+            fused = stacked.reshape(-1)
+        elif self.single_modal:
             fused = stacked.sum(axis=0)
         else:
             alpha = np.exp(np.asarray(scores) - max(scores))
