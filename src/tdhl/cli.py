@@ -154,6 +154,28 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from tdhl.experiments.reproduce import reproduce
+
+    body = reproduce(
+        args.preset,
+        args.out,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    result = {
+        "out": args.out,
+        "preset": args.preset,
+        "train_cells": len(body["train"]),
+        "eval_cells": len(body["eval"]),
+        "report": os.path.join(args.out, "report.md"),
+    }
+    _print_result(result, args.json, width=12)
+    return 0
+
+
 def _cmd_record(args: argparse.Namespace) -> int:
     from tdhl.experiments.record import record_episode
 
@@ -284,6 +306,17 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--quiet", action="store_true", help="no progress bar")
     tr.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     tr.set_defaults(func=_cmd_train)
+
+    rp = sub.add_parser(
+        "reproduce", help="train and evaluate the paper's grid, write tables, figures, report"
+    )
+    rp.add_argument("--preset", required=True, choices=("smoke", "demo", "quick", "paper"))
+    rp.add_argument("--backend", default="local", choices=("local", "ray"))
+    rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
+    rp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="cells run at once")
+    rp.add_argument("--out", required=True, help="run folder (cells/, report.md, results.json)")
+    rp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    rp.set_defaults(func=_cmd_reproduce)
 
     rec = sub.add_parser("record", help="video of one episode with the tactile maps beside it")
     rec.add_argument("--task", required=True, choices=TASK_NAMES)

@@ -47,6 +47,8 @@ class EvalConfig:
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""
     checkpoint: str | None = None
     """Policy file of a learned agent (default: the shipped one)."""
+    timeout_s: float = 30.0
+    """Episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
     adaptive: bool = True
     """False: the options run without the eq.-7 slip loop and a TDHL-RL agent without its slip
     re-planning rule (the adaptive mechanism switched off at test time)."""
@@ -89,6 +91,7 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
         lighting=config.lighting,
         noise_snr_db=config.noise_snr_db,
         slip_loop=slip_loop,
+        timeout_s=config.timeout_s,
     )
     records = []
     try:

@@ -62,6 +62,8 @@ class TrainConfig:
     """agent hyper-parameter overrides (``TDHLConfig`` fields)."""
     show_progress: bool = True
     """progress bar on stderr."""
+    timeout_s: float = 30.0
+    """episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
 
     def __post_init__(self) -> None:
         if self.algo not in TRAINABLE_ALGOS:
@@ -98,6 +100,8 @@ def json_cell(value: Any) -> Any:
 
 def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"disturbance": config.disturbance, "slip_loop": adaptive}
+    if config.timeout_s != 30.0:
+        kwargs["timeout_s"] = config.timeout_s
     if config.object_set is not None:
         kwargs["object_set"] = config.object_set
     if config.objects is not None:

@@ -1,0 +1,404 @@
+"""``tdhl reproduce``: the paper's experimental grid (algorithm × task × seed), trained and
+evaluated by this code, then reported (:mod:`tdhl.experiments.report`).
+
+The grid is a list of *cells*. A train cell runs ``tdhl train`` for one algorithm row on one task
+and seed; an eval cell runs ``tdhl eval`` on one scenario (default disturbances, the stress test,
+unseen objects) with the policy of its train cell (or a calibration agent). Every cell lives in
+``OUT/cells/<key>/`` where ``key`` is a hash of the cell's whole config, and is finished once its
+``result.json`` exists (written atomically). Running the same command again therefore skips
+finished cells, and an interrupted train cell resumes from its checkpoint.
+
+Cells run in ``--workers`` processes at once (each cell single-process: one env, one core). The
+``ray`` backend is not built yet (issue 6).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import hashlib
+import json
+import multiprocessing as mp
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from tdhl.util import atomic_write_json
+
+
+@dataclass(frozen=True)
+class Row:
+    """One algorithm row of the tables."""
+
+    name: str
+    algo: str
+    """``tdhl`` | ``hlrl`` | ``dqn`` | ``ppo`` | ``single_modal`` | ``scripted`` | ``oracle``."""
+    overrides: tuple[tuple[str, Any], ...] = ()
+    """agent config overrides (the ablation switches)."""
+    group: str = "main"
+    """``main`` (Tables 2-4), ``ablation`` (Figures 3-4) or ``calibration``."""
+
+    @property
+    def trained(self) -> bool:
+        return self.algo not in ("scripted", "oracle")
+
+
+ROWS: tuple[Row, ...] = (
+    Row("TDHL-RL", "tdhl"),
+    Row("DQN", "dqn"),
+    Row("PPO", "ppo"),
+    Row("Single-Modal RL", "single_modal"),
+    Row("Traditional HL-RL", "hlrl"),
+    Row("TDHL-RL w/o MF", "tdhl", (("fusion", False),), "ablation"),
+    Row("TDHL-RL w/o AA", "tdhl", (("adaptive", False),), "ablation"),
+    Row("TDHL-RL w/o MF&AA", "tdhl", (("adaptive", False), ("fusion", False)), "ablation"),
+    Row("scripted", "scripted", (), "calibration"),
+    Row("oracle (privileged)", "oracle", (), "calibration"),
+)
+"""Every row the paper compares that exists in this code. The SOTA-inspired agents of Table 5
+(TactGNN-, Bi-Touch-, Tactile-RL-inspired) are not built yet; the report says so."""
+
+FLAT = ("dqn", "ppo", "single_modal")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Budgets of one reproduction."""
+
+    name: str
+    tasks: tuple[str, ...]
+    seeds: tuple[int, ...]
+    option_steps: int
+    """training budget of hierarchical agents (control ticks)."""
+    flat_steps: int
+    """training budget of flat agents (control ticks)."""
+    trials: int
+    """evaluation episodes per cell of Tables 2-4."""
+    ablation_trials: int
+    """evaluation episodes per ablation cell (the paper: 50)."""
+    stress_trials: int
+    unseen_trials: int
+    timeout_s: float = 30.0
+    """episode time limit; shorter only in the plumbing check."""
+    option_overrides: tuple[tuple[str, Any], ...] = ()
+    """TDHL/HL-RL config overrides applied to every such row (small batches for small budgets)."""
+    flat_overrides: tuple[tuple[str, Any], ...] = ()
+    description: str = ""
+
+
+SMALL_BATCH = (("batch_size", 32), ("epochs", 8), ("minibatches", 2))
+
+PRESETS: dict[str, Preset] = {
+    "smoke": Preset(
+        "smoke",
+        tasks=("grasp_place", "peg_in_hole"),
+        seeds=(0,),
+        option_steps=600,
+        flat_steps=200,
+        trials=2,
+        ablation_trials=1,
+        stress_trials=1,
+        unseen_trials=1,
+        timeout_s=6.0,
+        option_overrides=(("round_episodes", 2), ("batch_size", 4), ("feature_episodes", 1)),
+        flat_overrides=(("learning_starts", 50), ("n_steps", 64), ("batch_size", 16)),
+        description="plumbing check: every row, tiny budgets, 6 s episodes (minutes on 2 cores)",
+    ),
+    "quick": Preset(
+        "quick",
+        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        seeds=(0,),
+        option_steps=400_000,
+        flat_steps=100_000,
+        trials=100,
+        ablation_trials=50,
+        stress_trials=100,
+        unseen_trials=100,
+        option_overrides=SMALL_BATCH,
+        description="every row retrained at reduced budgets, paper trial counts",
+    ),
+    "paper": Preset(
+        "paper",
+        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        seeds=(0, 1, 2),
+        option_steps=2_000_000,
+        flat_steps=2_000_000,
+        trials=100,
+        ablation_trials=50,
+        stress_trials=100,
+        unseen_trials=100,
+        option_overrides=(("feature_episodes", 5000),),
+        description="the paper's protocol: 3 seeds, 5000 feature-weight episodes; many machines",
+    ),
+}
+
+
+def _key(payload: dict[str, Any]) -> str:
+    blob = json.dumps(payload, sort_keys=True, default=str).encode()
+    return hashlib.sha1(blob).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class TrainCell:
+    row: str
+    algo: str
+    task: str
+    seed: int
+    steps: int
+    overrides: tuple[tuple[str, Any], ...]
+    timeout_s: float
+
+    @property
+    def key(self) -> str:
+        return "train-" + _key(asdict(self))
+
+
+@dataclass(frozen=True)
+class EvalCell:
+    row: str
+    algo: str
+    task: str
+    seed: int
+    """the training seed of the policy (the trials use eval seed 0 in every cell)."""
+    scenario: str
+    """``default`` | ``stress`` | ``unseen``."""
+    trials: int
+    group: str
+    timeout_s: float
+    train_key: str | None = None
+
+    @property
+    def key(self) -> str:
+        return "eval-" + _key(asdict(self))
+
+
+@dataclass
+class Plan:
+    train: list[TrainCell] = field(default_factory=list)
+    evals: list[EvalCell] = field(default_factory=list)
+
+
+def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
+    """The cells of a preset, train cells first."""
+    out = Plan()
+    for task in preset.tasks:
+        for row in rows:
+            for seed in preset.seeds if row.trained else (0,):
+                train_key = None
+                if row.trained:
+                    flat = row.algo in FLAT
+                    extra = preset.flat_overrides if flat else preset.option_overrides
+                    cell = TrainCell(
+                        row.name,
+                        row.algo,
+                        task,
+                        seed,
+                        preset.flat_steps if flat else preset.option_steps,
+                        tuple(sorted({**dict(extra), **dict(row.overrides)}.items())),
+                        preset.timeout_s,
+                    )
+                    out.train.append(cell)
+                    train_key = cell.key
+                scenarios = [("default", preset.trials)]
+                if row.group == "ablation":
+                    scenarios = [("default", preset.ablation_trials)]
+                elif row.group == "main":
+                    scenarios.append(("stress", preset.stress_trials))
+                    if task == "grasp_place":
+                        scenarios.append(("unseen", preset.unseen_trials))
+                for scenario, trials in scenarios:
+                    out.evals.append(
+                        EvalCell(
+                            row.name,
+                            row.algo,
+                            task,
+                            seed,
+                            scenario,
+                            trials,
+                            row.group,
+                            preset.timeout_s,
+                            train_key,
+                        )
+                    )
+    return out
+
+
+# -- running cells ---------------------------------------------------------------------------
+
+
+def _result_path(root: Path, key: str) -> Path:
+    return root / "cells" / key / "result.json"
+
+
+@contextlib.contextmanager
+def _cell_lock(folder: Path) -> Iterator[None]:
+    """One process per cell at a time: a killed run's orphaned worker may still be finishing a
+    cell when the command is started again; the new run waits for it, then finds it done."""
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".lock", "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
+    with _cell_lock(Path(root) / "cells" / cell.key):
+        return _run_train_cell(cell, root)
+
+
+def run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
+    with _cell_lock(Path(root) / "cells" / cell.key):
+        return _run_eval_cell(cell, root)
+
+
+def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
+    from tdhl.experiments.train import TrainConfig, train
+
+    folder = Path(root) / "cells" / cell.key
+    done = folder / "result.json"
+    if done.exists():
+        result: dict[str, Any] = json.loads(done.read_text())
+        return result
+    run = folder / "run"
+    ckpt = run / ("checkpoint.zip" if cell.algo in FLAT else "checkpoint.pt")
+    summary = train(
+        TrainConfig(
+            algo=cell.algo,
+            task=cell.task,
+            out=str(run),
+            steps=cell.steps,
+            seed=cell.seed,
+            workers=1,
+            resume=ckpt.exists(),
+            agent=dict(cell.overrides),
+            show_progress=False,
+            timeout_s=cell.timeout_s,
+        )
+    )
+    result = {"cell": asdict(cell), "key": cell.key, "summary": summary}
+    atomic_write_json(done, result)
+    return result
+
+
+def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
+    from tdhl.experiments.evaluate import EvalConfig, evaluate
+
+    done = _result_path(Path(root), cell.key)
+    if done.exists():
+        result: dict[str, Any] = json.loads(done.read_text())
+        return result
+    checkpoint = None
+    if cell.train_key is not None:
+        name = "policy.zip" if cell.algo in FLAT else "policy.pt"
+        checkpoint = str(Path(root) / "cells" / cell.train_key / "run" / name)
+    scenario = {
+        "default": {"disturbance": "default"},
+        "stress": {"disturbance": "stress"},
+        "unseen": {"disturbance": "default", "object_set": "unseen"},
+    }[cell.scenario]
+    summary = evaluate(
+        EvalConfig(
+            algo=cell.algo,
+            task=cell.task,
+            trials=cell.trials,
+            seed=0,
+            checkpoint=checkpoint,
+            timeout_s=cell.timeout_s,
+            **scenario,  # type: ignore[arg-type]
+        ),
+        workers=1,
+        return_records=True,
+    )
+    records = summary.pop("records")
+    summary["per_trial"] = {
+        "success": [int(bool(r.get("success"))) for r in records],
+        "time_s": [float(r.get("time_s", float("nan"))) for r in records],
+        "energy_j": [float(r.get("energy_j", float("nan"))) for r in records],
+    }
+    result = {"cell": asdict(cell), "key": cell.key, "summary": summary}
+    atomic_write_json(done, result)
+    return result
+
+
+def _run_all(
+    fn: Callable[[Any, str], dict[str, Any]],
+    cells: Sequence[Any],
+    root: str,
+    workers: int,
+    progress: Callable[[str], None],
+) -> list[dict[str, Any]]:
+    results: list[dict[str, Any] | None] = [None] * len(cells)
+    todo = [i for i, c in enumerate(cells) if not _result_path(Path(root), c.key).exists()]
+    for i, c in enumerate(cells):
+        if i not in todo:
+            results[i] = fn(c, root)
+    if todo and workers > 1:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(fn, cells[i], root): i for i in todo}
+            for fut in as_completed(futures):
+                i = futures[fut]
+                results[i] = fut.result()
+                progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
+    else:
+        for i in todo:
+            results[i] = fn(cells[i], root)
+            progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
+    return [r for r in results if r is not None]
+
+
+def reproduce(
+    preset_name: str,
+    out: str,
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run (or finish) a preset's grid and write the report; returns ``results.json``'s body."""
+    if preset_name == "demo":
+        raise ValueError(
+            "preset 'demo' is not built yet: it evaluates the shipped checkpoints of every "
+            "algorithm, and only TDHL-RL ships one so far; use --preset smoke or quick"
+        )
+    if preset_name not in PRESETS:
+        raise ValueError(f"unknown preset {preset_name!r}; known: {', '.join(PRESETS)}")
+    if backend != "local":
+        raise ValueError(f"backend {backend!r} is not built yet; use --backend local")
+    if address is not None:
+        raise ValueError("--address applies to the ray backend, which is not built yet")
+    preset = PRESETS[preset_name]
+    root = Path(out)
+    root.mkdir(parents=True, exist_ok=True)
+    for stale in root.rglob(".*.tmp"):  # a killed writer's temp file (its target is intact)
+        stale.unlink(missing_ok=True)
+    cells = plan(preset)
+    total = len(cells.train) + len(cells.evals)
+    count = [0]
+    wall0 = time.perf_counter()
+
+    def tick(label: str) -> None:
+        count[0] += 1
+        if progress:
+            elapsed = time.perf_counter() - wall0
+            print(f"[{count[0]}/{total} new cells, {elapsed:.0f} s] {label}", file=sys.stderr)
+
+    trains = _run_all(run_train_cell, cells.train, str(root), workers, tick)
+    evals = _run_all(run_eval_cell, cells.evals, str(root), workers, tick)
+    from tdhl.experiments.report import write_report
+
+    body = {
+        "preset": asdict(preset),
+        "command": f"tdhl reproduce --preset {preset_name} --workers {workers} --out {out}",
+        "date": time.strftime("%Y-%m-%d"),
+        "train": trains,
+        "eval": evals,
+    }
+    write_report(body, root)
+    atomic_write_json(root / "results.json", body)
+    return body

@@ -1,0 +1,84 @@
+"""The reproduction harness: the grid, statistics, and the smoke preset end to end (killed and
+resumed)."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tdhl.experiments.report import convergence_step, welch_p
+from tdhl.experiments.reproduce import PRESETS, ROWS, plan
+
+
+def test_plan_has_every_row_per_task_and_stable_unique_keys() -> None:
+    cells = plan(PRESETS["smoke"])
+    for task in PRESETS["smoke"].tasks:
+        rows = {c.row for c in cells.evals if c.task == task and c.scenario == "default"}
+        assert rows == {r.name for r in ROWS}
+    keys = [c.key for c in cells.train] + [c.key for c in cells.evals]
+    assert len(keys) == len(set(keys))
+    assert keys == [c.key for c in plan(PRESETS["smoke"]).train] + [
+        c.key for c in plan(PRESETS["smoke"]).evals
+    ]
+    trained = {c.key for c in cells.train}
+    assert all(c.train_key in trained for c in cells.evals if c.train_key is not None)
+    assert {c.scenario for c in cells.evals} == {"default", "stress", "unseen"}
+
+
+def test_convergence_rule_and_welch() -> None:
+    flat = [{"reward": 1.0, "low_level_steps": 10 * i} for i in range(30)]
+    assert convergence_step(flat) == 0
+    rising = [{"reward": float(i), "low_level_steps": i} for i in range(50)]
+    rising += [{"reward": 50.0, "low_level_steps": 50 + i} for i in range(400)]
+    step = convergence_step(rising)
+    assert step is not None and step > 50
+    assert convergence_step(rising[:5]) is None
+    assert welch_p([0, 0, 0, 0], [0, 0, 0, 0]) is None
+    assert welch_p([0, 1, 0, 1, 0, 1], [1, 1, 1, 1, 0, 1]) > 0.05
+    assert welch_p([0.0] * 20 + [0.1], [1.0] * 20 + [0.9]) < 1e-6
+
+
+@pytest.mark.slow
+def test_smoke_preset_killed_and_resumed_finishes_without_redoing_cells(tmp_path: Path) -> None:
+    out = tmp_path / "smoke"
+    cmd = [sys.executable, "-m", "tdhl.cli", "reproduce", "--preset", "smoke"]
+    cmd += ["--workers", "2", "--out", str(out), "--json"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 600
+        while time.monotonic() < deadline and len(list(out.glob("cells/*/result.json"))) < 4:
+            time.sleep(0.5)
+        assert proc.poll() is None, "the smoke run ended before it could be killed"
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    time.sleep(2)  # orphaned cell workers notice the broken pipe and exit
+    finished = {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}
+    assert len(finished) >= 4
+    for path in finished:
+        json.loads(path.read_text())  # whole, never half-written
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert again.returncode == 0, again.stderr[-3000:]
+    summary = json.loads(again.stdout)
+    for path, mtime in finished.items():
+        assert path.stat().st_mtime_ns == mtime, f"{path} was redone"
+    body = json.loads((out / "results.json").read_text())
+    assert (
+        len(body["train"]) == summary["train_cells"] and len(body["eval"]) == summary["eval_cells"]
+    )
+    rows = {e["cell"]["row"] for e in body["eval"]}
+    assert rows == {r.name for r in ROWS}
+    figures = list((out / "figures").glob("*.png"))
+    assert len(figures) >= 4
+    report = (out / "report.md").read_text()
+    for name in ("TDHL-RL", "DQN", "PPO", "Single-Modal RL", "Traditional HL-RL", "w/o MF&AA"):
+        assert name in report
+    assert not list(out.rglob("*.tmp"))
