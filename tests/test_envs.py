@@ -305,7 +305,7 @@ def test_eval_cli_names_a_bad_algo(capsys: pytest.CaptureFixture[str]) -> None:
         ["eval", "--algo", "nope", "--task", "grasp_place", "--trials", "1", "--workers", "1"]
     )
     assert rc == 2
-    assert "unknown calibration algo 'nope'" in capsys.readouterr().err
+    assert "unknown algo 'nope'" in capsys.readouterr().err
 
 
 def test_wilson_interval_brackets_the_rate() -> None:
