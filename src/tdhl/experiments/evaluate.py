@@ -183,8 +183,11 @@ def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) 
         out[f"{key}_ci95"] = half
     succ_times = [float(r["time_s"]) for r in records if r.get("success") and "time_s" in r]
     out["mean_time_success_s"] = mean_ci95(succ_times)[0] if succ_times else None
+    # Grouped by kind ("crushed", "timeout", ...): the details (forces) go with the records.
     failures = Counter(
-        str(r.get("reason", "?")).split(";")[0] for r in records if not r.get("success")
+        str(r.get("reason", "?")).split(";")[0].split(":")[0].strip()
+        for r in records
+        if not r.get("success")
     )
     out["failure_reasons"] = dict(failures.most_common())
     out["trials"] = n
