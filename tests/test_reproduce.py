@@ -9,6 +9,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -82,3 +83,29 @@ def test_smoke_preset_killed_and_resumed_finishes_without_redoing_cells(tmp_path
     for name in ("TDHL-RL", "DQN", "PPO", "Single-Modal RL", "Traditional HL-RL", "w/o MF&AA"):
         assert name in report
     assert not list(out.rglob("*.tmp"))
+
+
+@pytest.mark.slow
+def test_local_and_ray_backends_agree_on_a_small_grid(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    from dataclasses import replace
+
+    from tdhl.experiments.reproduce import run_preset
+
+    tiny = replace(PRESETS["smoke"], name="tiny", tasks=("peg_in_hole",), trials=2)
+    rows = [r for r in ROWS if r.name in ("TDHL-RL", "scripted")]
+    bodies = {}
+    for backend in ("local", "ray"):
+        bodies[backend] = run_preset(
+            tiny, str(tmp_path / backend), backend=backend, workers=2, progress=False, rows=rows
+        )
+
+    def outcome(body: dict[str, Any]) -> list[Any]:
+        return sorted(
+            (e["key"], e["summary"]["per_trial"]["success"], e["summary"]["per_trial"]["time_s"])
+            for e in body["eval"]
+        )
+
+    assert outcome(bodies["local"]) == outcome(bodies["ray"])
+    # TDHL-RL: default + stress; scripted: default.
+    assert len(bodies["ray"]["eval"]) == 3

@@ -8,8 +8,10 @@ unseen objects) with the policy of its train cell (or a calibration agent). Ever
 ``result.json`` exists (written atomically). Running the same command again therefore skips
 finished cells, and an interrupted train cell resumes from its checkpoint.
 
-Cells run in ``--workers`` processes at once (each cell single-process: one env, one core). The
-``ray`` backend is not built yet (issue 6).
+Cells run in ``--workers`` processes at once (each cell single-process: one env, one core), or
+as Ray tasks (``--backend ray``: a local instance with ``--workers`` CPUs, or the cluster at
+``--address``; the run folder must then be on storage every node sees). Every cell is seeded, so
+both backends give the same results.
 """
 
 from __future__ import annotations
@@ -352,6 +354,51 @@ def _run_all(
     return [r for r in results if r is not None]
 
 
+def _run_all_ray(
+    fn: Callable[[Any, str], dict[str, Any]],
+    cells: Sequence[Any],
+    root: str,
+    progress: Callable[[str], None],
+) -> list[dict[str, Any]]:
+    """Each unfinished cell as a Ray task (1 CPU); results come back to the driver. The run
+    folder must be on storage every node sees (the cells write their checkpoints there)."""
+    import ray
+
+    results: list[dict[str, Any] | None] = [None] * len(cells)
+    todo = []
+    for i, c in enumerate(cells):
+        if _result_path(Path(root), c.key).exists():
+            results[i] = fn(c, root)
+        else:
+            todo.append(i)
+    remote = ray.remote(num_cpus=1)(fn)
+    pending = {remote.remote(cells[i], root): i for i in todo}
+    while pending:
+        done, _ = ray.wait(list(pending), num_returns=1)
+        i = pending.pop(done[0])
+        results[i] = ray.get(done[0])
+        progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
+    return [r for r in results if r is not None]
+
+
+def _ray_init(workers: int, address: str | None) -> bool:
+    """Start (or join) Ray; True if this call started it (and so must shut it down)."""
+    try:
+        import ray
+    except ImportError:
+        raise ValueError(
+            "--backend ray needs Ray: pip install 'tdhl[ray]' (or use --backend local)"
+        ) from None
+    if ray.is_initialized():
+        return False
+    env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
+    if address is None:  # a local instance with one CPU per cell slot
+        ray.init(num_cpus=workers, include_dashboard=False, runtime_env=env, log_to_driver=False)
+    else:
+        ray.init(address=address, runtime_env=env, log_to_driver=False)
+    return True
+
+
 def reproduce(
     preset_name: str,
     out: str,
@@ -368,16 +415,29 @@ def reproduce(
         )
     if preset_name not in PRESETS:
         raise ValueError(f"unknown preset {preset_name!r}; known: {', '.join(PRESETS)}")
-    if backend != "local":
-        raise ValueError(f"backend {backend!r} is not built yet; use --backend local")
-    if address is not None:
-        raise ValueError("--address applies to the ray backend, which is not built yet")
-    preset = PRESETS[preset_name]
+    return run_preset(PRESETS[preset_name], out, backend, workers, address, progress)
+
+
+def run_preset(
+    preset: Preset,
+    out: str,
+    backend: str = "local",
+    workers: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+    rows: Sequence[Row] = ROWS,
+) -> dict[str, Any]:
+    """:func:`reproduce` for any :class:`Preset` (and a subset of rows)."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}; use local or ray")
+    if address is not None and backend != "ray":
+        raise ValueError("--address applies to --backend ray")
+    preset_name = preset.name
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     for stale in root.rglob(".*.tmp"):  # a killed writer's temp file (its target is intact)
         stale.unlink(missing_ok=True)
-    cells = plan(preset)
+    cells = plan(preset, rows)
     total = len(cells.train) + len(cells.evals)
     count = [0]
     wall0 = time.perf_counter()
@@ -388,13 +448,27 @@ def reproduce(
             elapsed = time.perf_counter() - wall0
             print(f"[{count[0]}/{total} new cells, {elapsed:.0f} s] {label}", file=sys.stderr)
 
-    trains = _run_all(run_train_cell, cells.train, str(root), workers, tick)
-    evals = _run_all(run_eval_cell, cells.evals, str(root), workers, tick)
+    if backend == "ray":
+        started = _ray_init(workers, address)
+        try:
+            trains = _run_all_ray(run_train_cell, cells.train, str(root), tick)
+            evals = _run_all_ray(run_eval_cell, cells.evals, str(root), tick)
+        finally:
+            if started:
+                import ray
+
+                ray.shutdown()
+    else:
+        trains = _run_all(run_train_cell, cells.train, str(root), workers, tick)
+        evals = _run_all(run_eval_cell, cells.evals, str(root), workers, tick)
     from tdhl.experiments.report import write_report
 
     body = {
         "preset": asdict(preset),
-        "command": f"tdhl reproduce --preset {preset_name} --workers {workers} --out {out}",
+        "command": (
+            f"tdhl reproduce --preset {preset_name} --backend {backend} --workers {workers} "
+            f"--out {out}"
+        ),
         "date": time.strftime("%Y-%m-%d"),
         "train": trains,
         "eval": evals,
