@@ -389,7 +389,7 @@ class TDHLAgent:
         )
         self.net.train()
         stats: dict[str, list[float]] = {"policy_loss": [], "value_loss": [], "entropy": []}
-        alpha_sum = np.zeros(len(self.net.modalities))
+        alpha_mean = np.zeros(len(self.net.modalities))
         for _ in range(cfg.epochs):
             order = self.update_rng.permutation(n_ep)
             for mb in np.array_split(order, min(cfg.minibatches, n_ep)):
@@ -426,7 +426,7 @@ class TDHLAgent:
                 stats["value_loss"].append(float(value_loss.detach()))
                 stats["entropy"].append(float(entropy.detach()))
                 sel_mb = vm.bool()
-                alpha_sum = alpha[sel_mb].mean(dim=0).detach().numpy()
+                alpha_mean = alpha[sel_mb].mean(dim=0).detach().numpy()  # last minibatch
         for t in batch:  # the normalisers move only between updates (rollouts saw fixed ones)
             self.tactile_norm.update(t.tactile)
             self.state_norm.update(t.state)
@@ -442,7 +442,7 @@ class TDHLAgent:
             "batch_success": float(np.mean([t.success for t in batch])),
             **{k: float(np.mean(v)) for k, v in stats.items()},
         }
-        for m, a_m in zip(self.net.modalities, alpha_sum, strict=True):
+        for m, a_m in zip(self.net.modalities, alpha_mean, strict=True):
             entry[f"alpha_{m}"] = float(a_m)
         self.update_log.append(entry)
 
