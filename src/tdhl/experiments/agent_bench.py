@@ -56,3 +56,35 @@ def loop_latency_timings(loops: int = 300, seed: int = 0) -> dict[str, Any]:
         "loop_latency_p50_ms": float(np.percentile(arr, 50)),
         "loop_latency_p99_ms": float(np.percentile(arr, 99)),
     }
+
+
+def lael_tracking_error(episodes: int = 3, seed: int = 0) -> dict[str, Any]:
+    """How closely the LAEL (IK + PI + inverse dynamics) tracks its Cartesian targets during
+    scripted GraspPlace episodes (no disturbances): the TCP's distance from the commanded pose,
+    every control tick (mm). The room a learnable residual Φ* (Algorithm 1 line 21) would have."""
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.calibration import make_calibration_agent
+    from tdhl.util import cap_threads
+
+    cap_threads(1)
+    env = gym.make("tdhl/GraspPlace-v0", disturbance="none")
+    errors: list[float] = []
+    try:
+        agent = make_calibration_agent("scripted", env)
+        cell: Any = env.unwrapped.task.cell  # type: ignore[attr-defined]
+        cell.listeners.append(lambda: errors.append(cell.controller.last_tracking_error_m))
+        for i in range(episodes):
+            obs, _ = env.reset(seed=seed + i)
+            done = False
+            while not done:
+                obs, _, terminated, truncated, _ = env.step(agent.predict(obs)[0])
+                done = terminated or truncated
+    finally:
+        env.close()
+    arr = 1000.0 * np.asarray(errors)
+    return {
+        "lael_tracking_error_mean_mm": float(arr.mean()),
+        "lael_tracking_error_p95_mm": float(np.percentile(arr, 95)),
+    }
