@@ -4,6 +4,7 @@ resumed)."""
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -50,18 +51,21 @@ def test_smoke_preset_killed_and_resumed_finishes_without_redoing_cells(tmp_path
     out = tmp_path / "smoke"
     cmd = [sys.executable, "-m", "tdhl.cli", "reproduce", "--preset", "smoke"]
     cmd += ["--workers", "2", "--out", str(out), "--json"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Its own process group, so the kill takes the cell workers too (as killing the job would)
+    # and nothing is left running after the test.
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
     try:
         deadline = time.monotonic() + 600
         while time.monotonic() < deadline and len(list(out.glob("cells/*/result.json"))) < 4:
             time.sleep(0.5)
         assert proc.poll() is None, "the smoke run ended before it could be killed"
-        proc.send_signal(signal.SIGKILL)
+        os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=60)
     finally:
         if proc.poll() is None:
-            proc.kill()
-    time.sleep(2)  # orphaned cell workers notice the broken pipe and exit
+            os.killpg(proc.pid, signal.SIGKILL)
     finished = {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}
     assert len(finished) >= 4
     for path in finished:
