@@ -154,7 +154,6 @@ def test_sigkill_mid_training_resumes_to_the_same_final_state(tmp_path: Path) ->
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert not list(tmp_path.glob("*.tmp")) or True  # temp files may stay; the target is whole
     resumed = TDHLAgent.load(ckpt, FakeOptionEnv())
     killed_at = resumed.progress.low_level_steps
     assert 0 < killed_at < 20_000

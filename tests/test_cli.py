@@ -40,6 +40,7 @@ def test_bench_prints_one_json_object() -> None:
     # Issue 5: one tactile frame -> features -> fusion -> decision (ms); p99 >= p50.
     assert 0.0 < result["loop_latency_p50_ms"] <= result["loop_latency_p99_ms"]
     assert 0.0 < result["lael_tracking_error_mean_mm"] <= result["lael_tracking_error_p95_mm"]
+    assert result["hpdl_forward_torch_us"] > 0 and result["hpdl_forward_numpy_us"] > 0
 
 
 def test_record_writes_a_gif_of_an_episode(tmp_path: Path) -> None:

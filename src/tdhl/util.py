@@ -49,7 +49,7 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
 
 def cap_threads(n: int = 1) -> None:
     """Cap BLAS/OpenMP/torch threads for worker processes on small machines."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ.setdefault(var, str(n))
     try:
         import torch

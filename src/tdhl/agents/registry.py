@@ -17,12 +17,19 @@ LEARNED_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal")
 FLAT_ALGOS = ("dqn", "ppo", "single_modal")
 
 
-def env_for(algo: str) -> tuple[bool, dict[str, Any]]:
-    """(whether ``algo`` acts on the flat env, extra env kwargs it needs)."""
+def env_for(algo: str, task: str, checkpoint: str | None = None) -> tuple[bool, dict[str, Any]]:
+    """(whether ``algo`` acts on the flat env, the env kwargs it needs): the flat baselines'
+    modalities; for TDHL-RL / HL-RL the options run as the policy was trained (w/o AA: no
+    slip loop), read from ``checkpoint`` or the shipped policy."""
     if algo in FLAT_ALGOS:
         from tdhl.agents.sb3 import FLAT_BASELINES, flat_env_kwargs
 
         return True, flat_env_kwargs(FLAT_BASELINES[algo], {})
+    if algo in ("tdhl", "hlrl"):
+        from tdhl.agents.tdhl import TDHLAgent
+
+        config = TDHLAgent.peek_config(checkpoint or shipped_policy(algo, task))
+        return False, {"slip_loop": config.adaptive}
     return False, {}
 
 

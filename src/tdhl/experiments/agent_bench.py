@@ -88,3 +88,30 @@ def lael_tracking_error(episodes: int = 3, seed: int = 0) -> dict[str, Any]:
         "lael_tracking_error_mean_mm": float(arr.mean()),
         "lael_tracking_error_p95_mm": float(np.percentile(arr, 95)),
     }
+
+
+def hpdl_forward_timings(calls: int = 500) -> dict[str, Any]:
+    """One HPDL decision's network forward (GraspPlace sizes, default config), median µs: the
+    torch module vs its numpy twin (why rollouts and ``predict`` use the twin)."""
+    import torch
+
+    from tdhl.agents.tdhl.config import TDHLConfig
+    from tdhl.agents.tdhl.network import HPDLNetwork, NumpyHPDL
+    from tdhl.experiments.bench import median_us
+    from tdhl.util import cap_threads
+
+    cap_threads(1)
+    dims = {"pressure": 50, "texture": 35, "temperature": 18}
+    net = HPDLNetwork(dims, 41, 11, TDHLConfig()).eval()
+    fast = NumpyHPDL(net)
+    tac, st = np.zeros(103, np.float32), np.zeros(41, np.float32)
+    tac_t, st_t = torch.zeros(1, 1, 103), torch.zeros(1, 1, 41)
+
+    def torch_forward() -> None:
+        with torch.inference_mode():
+            net(tac_t, st_t)
+
+    return {
+        "hpdl_forward_torch_us": median_us(torch_forward, calls, warmup=True),
+        "hpdl_forward_numpy_us": median_us(lambda: fast.step(tac, st, None), calls, warmup=True),
+    }

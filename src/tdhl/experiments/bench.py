@@ -21,7 +21,8 @@ physics steps per wall second divided by bare physics steps per second on the sa
 Keys (issue 5, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
 ``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
 ``lael_tracking_error_mean_mm`` / ``_p95_mm`` — the LAEL's Cartesian tracking error in scripted
-GraspPlace episodes.
+GraspPlace episodes; ``hpdl_forward_torch_us`` / ``hpdl_forward_numpy_us`` — one decision's
+network forward in torch and in its numpy twin.
 """
 
 from __future__ import annotations
@@ -146,7 +147,11 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     ik_dls_err = solve_ik(target, q).position_error_m
     tick = median_us(controller.tick, 200)
     world.close()
-    from tdhl.experiments.agent_bench import lael_tracking_error, loop_latency_timings
+    from tdhl.experiments.agent_bench import (
+        hpdl_forward_timings,
+        lael_tracking_error,
+        loop_latency_timings,
+    )
     from tdhl.experiments.env_bench import flat_env_timings
     from tdhl.experiments.tactile_bench import (
         control_loop_timings,
@@ -157,6 +162,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     flat = flat_env_timings(steps=300 if quick else 1500)
     latency = loop_latency_timings(loops=100 if quick else 500)
     tracking = lael_tracking_error(episodes=1 if quick else 3)
+    forward = hpdl_forward_timings(calls=100 if quick else 500)
     sphere = tactile_tick_timings(quick, object_name="brass_sphere_20")
     tactile = {
         **pad_frame_timings(quick),
@@ -180,6 +186,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "flat_env_bare_physics_steps_per_s": round(flat["flat_env_bare_physics_steps_per_s"], 1),
         **{k: round(v, 3) for k, v in latency.items()},
         **{k: round(v, 4) for k, v in tracking.items()},
+        **{k: round(v, 1) for k, v in forward.items()},
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
         "pybullet_api": pybullet.getAPIVersion(),

@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from tdhl.util import cap_threads
+
 SEED_STRIDE = 1_000_003
 
 
@@ -58,14 +60,9 @@ class EvalConfig:
             raise ValueError(f"EvalConfig.trials must be an integer >= 1, got {self.trials!r}")
 
 
-def _cap_threads() -> None:
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-
-
 def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any]]:
     """Run the given trial indices in this process; one record per episode."""
-    _cap_threads()
+    cap_threads(1)  # before numpy/torch spin up pools
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids in this process)
@@ -74,14 +71,8 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
 
     if config.task not in TASK_ENV_NAMES:
         raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
-    flat, extra = env_for(config.algo)
-    slip_loop = config.adaptive
-    if config.algo in ("tdhl", "hlrl"):  # the options run as the agent was trained (w/o AA)
-        from tdhl.agents.registry import shipped_policy
-        from tdhl.agents.tdhl import TDHLAgent
-
-        path = config.checkpoint or shipped_policy(config.algo, config.task)
-        slip_loop = slip_loop and TDHLAgent.peek_config(path).adaptive
+    flat, extra = env_for(config.algo, config.task, config.checkpoint)
+    extra["slip_loop"] = extra.get("slip_loop", True) and config.adaptive
     env = gym.make(
         f"tdhl/{TASK_ENV_NAMES[config.task]}{'Flat' if flat else ''}-v0",
         **extra,
@@ -90,7 +81,6 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
         disturbance=config.disturbance,
         lighting=config.lighting,
         noise_snr_db=config.noise_snr_db,
-        slip_loop=slip_loop,
         timeout_s=config.timeout_s,
     )
     records = []

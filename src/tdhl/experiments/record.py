@@ -244,7 +244,7 @@ def record_episode(
         raise ValueError(f"unknown task {task!r}; known: {', '.join(TASK_ENV_NAMES)}")
     if not 1 <= fps <= 100:
         raise ValueError(f"fps must be within 1..100, got {fps}")
-    flat, extra = env_for(algo)
+    flat, extra = env_for(algo, task)
     env = gym.make(
         f"tdhl/{TASK_ENV_NAMES[task]}{'Flat' if flat else ''}-v0",
         **extra,

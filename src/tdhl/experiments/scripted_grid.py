@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from tdhl.experiments.evaluate import wilson_ci95
 from tdhl.sim.catalog import load_catalog
 from tdhl.util import cap_threads
 
@@ -31,18 +31,6 @@ def _run_one(job: tuple[str, int]) -> dict[str, object]:
     assert _CELL is not None
     result: dict[str, object] = _CELL.run_episode(_CELL.catalog.get(name), seed).as_dict()
     return result
-
-
-def wilson_ci95(successes: int, trials: int) -> tuple[float, float]:
-    """Wilson score interval (95 %) of a success rate."""
-    if trials == 0:
-        return (0.0, 1.0)
-    z = 1.959963984540054
-    p = successes / trials
-    denom = 1 + z * z / trials
-    centre = (p + z * z / (2 * trials)) / denom
-    half = z * math.sqrt(p * (1 - p) / trials + z * z / (4 * trials * trials)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
 
 
 def run_scripted_grid(

@@ -64,7 +64,9 @@ This module depends on numpy, scipy and numba (the compiled tick of
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -717,3 +719,21 @@ def modality_slices(dims: dict[str, int]) -> dict[str, slice]:
         out[m] = slice(start, start + n)
         start += n
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _feature_names(config: FeatureConfig | None) -> dict[str, list[str]]:
+    return TactileFeatureExtractor.feature_names(config)
+
+
+def feature_index(
+    slices: Mapping[str, slice], name: str, config: FeatureConfig | None = None
+) -> int | None:
+    """Where the feature ``name`` sits in a vector laid out by ``slices`` (modality → slice, as
+    an env's ``feature_slices``); None if its modality is not in the vector."""
+    names = _feature_names(config)
+    for modality, sl in slices.items():
+        listed = names.get(modality, [])
+        if name in listed:
+            return int(sl.start) + listed.index(name)
+    return None

@@ -48,6 +48,7 @@ from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, GRIP_FORCE_MAX_N, GRIP_FORCE_MIN_N
 from tdhl.sim.world import World
+from tdhl.tasks.metrics import MetricsRecorder
 
 Array = NDArray[np.float64]
 
@@ -665,6 +666,41 @@ class Task(ABC):
     def reward_weights(self) -> Any: ...
 
     # -- shared --------------------------------------------------------------------------------
+    SLIP_SPEED_M_S: ClassVar[float] = 0.005
+    """Ground-truth slip speed (m/s) above which a tick counts as slipping in the metrics."""
+    metrics: MetricsRecorder
+    _slip_ticks: int
+
+    def _record_metrics(
+        self,
+        frame: TactileFrame,
+        force_n: NDArray[np.float64],
+        transporting: bool,
+        slip_gate: bool,
+        contact_force_n: float | None = None,
+    ) -> None:
+        """One tick of the episode metrics: joint power, grip force (mean of ``force_n``, the
+        pads' true normal forces), contact force (default: their max), whether the object is
+        carried, and slipping — the true slip speed above :attr:`SLIP_SPEED_M_S`, counted only
+        where ``slip_gate``."""
+        slipping = slip_gate and bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
+        _, qd, tau = self._cell.robot.joint_state()
+        self.metrics.tick(
+            tau,
+            qd,
+            grip_force_n=float(np.mean(force_n)),
+            contact_force_n=float(np.max(force_n)) if contact_force_n is None else contact_force_n,
+            transporting=transporting,
+            slipping=slipping,
+        )
+
+    def _count_tactile_slip(self, frame: TactileFrame) -> None:
+        """Tactile slip event (what the agent's side sees): ticks in a row with δ above τ."""
+        if float(frame.slip) > self._cell.slip_loop.config.threshold_n:
+            self._slip_ticks += 1
+        else:
+            self._slip_ticks = 0
+
     phase_defaults: ClassVar[dict[str, str]] = {}
     """Phase → the option a ``fixed:<name>`` agent uses where ``name`` is not admissible (the
     phase's non-strategic default, e.g. transport once the object is held)."""

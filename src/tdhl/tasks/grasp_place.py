@@ -409,7 +409,6 @@ class GraspPlaceTask(Task):
     DROP_HEIGHT_M = 0.02
     DROP_TICKS = 10
     LIFT_CLEARANCE_M = 0.05
-    SLIP_SPEED_M_S = 0.005
 
     def __init__(
         self, settings: TaskSettings | None = None, config: GraspPlaceConfig | None = None
@@ -571,23 +570,8 @@ class GraspPlaceTask(Task):
         ):
             self._dropped = True
         transporting = self._phase == "held" and touching
-        slipping = False
-        if transporting:
-            slipping = bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
-        _, qd, tau = cell.robot.joint_state()
-        self.metrics.tick(
-            tau,
-            qd,
-            grip_force_n=float(np.mean(force)),
-            contact_force_n=float(np.max(force)),
-            transporting=transporting,
-            slipping=slipping,
-        )
-        # Tactile slip event (what the agent's side sees): δ above τ for a while.
-        if float(frame.slip) > cell.slip_loop.config.threshold_n:
-            self._slip_ticks += 1
-        else:
-            self._slip_ticks = 0
+        self._record_metrics(frame, force, transporting, slip_gate=transporting)
+        self._count_tactile_slip(frame)
 
     def _check(self) -> None:
         cell = self._cell

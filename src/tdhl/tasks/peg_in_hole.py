@@ -541,7 +541,6 @@ class PegInHoleTask(Task):
     DROP_TICKS = 5
     SENSOR_SETTLE_TICKS = 10
     """Control ticks the sensors run after their reset at the episode start (film lag)."""
-    SLIP_SPEED_M_S = 0.005
 
     def __init__(
         self, settings: TaskSettings | None = None, config: PegInHoleConfig | None = None
@@ -850,15 +849,12 @@ class PegInHoleTask(Task):
         )
         if self._untouched_ticks >= self.DROP_TICKS:
             self._dropped = True
-        slipping = bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
-        _, qd, tau = cell.robot.joint_state()
-        self.metrics.tick(
-            tau,
-            qd,
-            grip_force_n=float(np.mean(force)),
-            contact_force_n=max(float(np.max(force)), fixture_now),
+        self._record_metrics(
+            frame,
+            force,
             transporting=touching,
-            slipping=slipping,
+            slip_gate=True,
+            contact_force_n=max(float(np.max(force)), fixture_now),
         )
 
     def _check(self) -> None:

@@ -380,9 +380,6 @@ class SlipperyVibrationTask(Task):
     """The ball counts as lifted (ground truth, for drop detection) above this (m)."""
     DROP_BELOW_TCP_M = 0.03
     """A lifted ball that no pad touches and that is this far below the TCP was dropped (m)."""
-    SLIP_SPEED_M_S = 0.005
-    """Pad-relative speed above which the held ball counts as slipping in the metrics (ground
-    truth, m/s)."""
 
     def __init__(
         self, settings: TaskSettings | None = None, config: SlipperyVibrationConfig | None = None
@@ -632,23 +629,8 @@ class SlipperyVibrationTask(Task):
         ):
             self._dropped = True
         transporting = self._phase in ("held", "carry") and touching
-        slipping = False
-        if transporting:
-            slipping = bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
-        _, qd, tau = cell.robot.joint_state()
-        self.metrics.tick(
-            tau,
-            qd,
-            grip_force_n=float(np.mean(force)),
-            contact_force_n=float(np.max(force)),
-            transporting=transporting,
-            slipping=slipping,
-        )
-        # Tactile slip event (what the agent's side sees): δ above τ for a while.
-        if float(frame.slip) > cell.slip_loop.config.threshold_n:
-            self._slip_ticks += 1
-        else:
-            self._slip_ticks = 0
+        self._record_metrics(frame, force, transporting, slip_gate=transporting)
+        self._count_tactile_slip(frame)
 
     def _lost(self) -> bool:
         """The ball is below the platform top, neither held nor in the cup (ground truth)."""

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from tdhl.features.modalities import TactileFeatureExtractor
+from tdhl.agents.policies import tactile_feature
 from tdhl.tasks.base import Task
 from tdhl.tasks.grasp_place import GRASP_LEVELS_N
 
@@ -36,18 +36,6 @@ def oracle_choice(task: Task) -> str:
     return "grasp_power_light"
 
 
-_NAMES = TactileFeatureExtractor.feature_names()
-
-
-def _feature(task: Task, obs: dict[str, Any], name: str) -> float | None:
-    """One named tactile feature from the observation (None if its modality is off)."""
-    for modality, sl in task.cell.feature_slices.items():
-        names = _NAMES[modality]
-        if name in names:
-            return float(np.asarray(obs["tactile"])[sl][names.index(name)])
-    return None
-
-
 def _probes(task: Task) -> int:
     """Probes this episode (the controller's own count of what it did, kept by the task)."""
     return int(getattr(task, "probes_done", 0))
@@ -63,7 +51,7 @@ def scripted_choice(task: Task, obs: dict[str, Any]) -> str:
         return "transport"
     if not np.any(np.asarray(obs["tactile"])) and _probes(task) < 2:
         return "probe_squeeze"  # nothing felt yet (a probe that found nothing may try again)
-    drops = [_feature(task, obs, f"pad{i}.drop_k") for i in (0, 1)]
+    drops = [tactile_feature(task, obs, f"pad{i}.drop_k") for i in (0, 1)]
     known = [d for d in drops if d is not None]
     if known and max(known) > METAL_DROP_K:
         return "grasp_power_medium"

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from tdhl.features.modalities import TactileFeatureExtractor
+from tdhl.agents.policies import tactile_feature
 from tdhl.tasks.base import Task
 
 STRAIGHT_TOL_M = 0.00035
@@ -32,22 +32,11 @@ TOP_HIGH_MM = 6.0
 above the pads' centre (mm). The contact runs from the top edge to the pads' lower rim, so the
 top is 10 − 2·cx on pad 0 (whose x points down) and 10 + 2·cx on pad 1."""
 
-_NAMES = TactileFeatureExtractor.feature_names()
-
-
-def _feature(task: Task, obs: dict[str, Any], name: str) -> float | None:
-    """One named tactile feature from the observation (None if its modality is off)."""
-    for modality, sl in task.cell.feature_slices.items():
-        names = _NAMES[modality]
-        if name in names:
-            return float(np.asarray(obs["tactile"])[sl][names.index(name)])
-    return None
-
 
 def _top_high(task: Task, obs: dict[str, Any]) -> bool:
-    cx0 = _feature(task, obs, "pad0.cx_mm")
-    cx1 = _feature(task, obs, "pad1.cx_mm")
-    force0 = _feature(task, obs, "pad0.force_n")
+    cx0 = tactile_feature(task, obs, "pad0.cx_mm")
+    cx1 = tactile_feature(task, obs, "pad1.cx_mm")
+    force0 = tactile_feature(task, obs, "pad0.force_n")
     if cx0 is None or cx1 is None or not force0:
         return False  # nothing felt (yet): no basis for a re-seat
     return 0.5 * ((10.0 - 2.0 * cx0) + (10.0 + 2.0 * cx1)) > TOP_HIGH_MM

@@ -5,9 +5,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
-from tdhl.features.modalities import TactileFeatureExtractor
+from tdhl.agents.policies import tactile_feature
 from tdhl.tasks.base import Task
 from tdhl.tasks.slippery_vibration import GRIP_LEVELS_N
 
@@ -51,23 +49,15 @@ was too light for its weight (the suite's δ is ≈ μ·F_n while sliding, ~0 wh
 TOUCH_N = 0.5
 """Scripted: summed pad force (N) below which the touch memory holds nothing yet."""
 
-_NAMES = TactileFeatureExtractor.feature_names()
-
-
-def _feature(task: Task, obs: dict[str, Any], name: str) -> float | None:
-    """One named tactile feature from ``obs`` (None where its modality is switched off)."""
-    for modality, names in _NAMES.items():
-        sl = task.cell.feature_slices.get(modality)
-        if name in names and sl is not None:
-            return float(np.asarray(obs["tactile"])[sl][names.index(name)])
-    return None
-
 
 def stiffness_index(task: Task, obs: dict[str, Any]) -> float | None:
     """Mean pad pressure (MPa) / √(mean pad force (N)) of the touch in ``obs``; None if no
     pressure modality or no touch."""
     values = [
-        (_feature(task, obs, f"pad{i}.mean_mpa"), _feature(task, obs, f"pad{i}.force_n"))
+        (
+            tactile_feature(task, obs, f"pad{i}.mean_mpa"),
+            tactile_feature(task, obs, f"pad{i}.force_n"),
+        )
         for i in (0, 1)
     ]
     pairs = [(p, f) for p, f in values if p is not None and f is not None]
@@ -88,7 +78,7 @@ def scripted_choice(task: Task, obs: dict[str, Any]) -> str:
     the last touch (a probe, a grasp that slipped, the grip being held).
     """
     index = stiffness_index(task, obs)
-    slip = _feature(task, obs, "slip.peak")
+    slip = tactile_feature(task, obs, "slip.peak")
     if task.phase == "held":
         # The light level's slip-loop cap (4 N) is above a thin shell's lowest damage force.
         return "hold_rigid" if index is not None and index < THIN_INDEX else "hold_adaptive"

@@ -59,6 +59,7 @@ from tdhl.agents.tdhl.rollout import (
     close_worker_envs,
     run_job,
 )
+from tdhl.features.modalities import feature_index
 from tdhl.tasks.reward import RewardWeights
 from tdhl.util import atomic_write_bytes
 
@@ -90,14 +91,10 @@ class EnvMeta:
         space = env.observation_space
         state_dim = int(space["proprio"].shape[0] + space["estimate"].shape[0])
         w = base.task.reward_weights
-        slip_index = None
         cell = getattr(base.task, "cell", None)
-        if cell is not None and "texture" in slices:
-            from tdhl.features.modalities import TactileFeatureExtractor
-
-            names = TactileFeatureExtractor.feature_names(cell.features.config)["texture"]
-            if "slip.mean" in names:
-                slip_index = slices["texture"].start + names.index("slip.mean")
+        slip_index = (
+            None if cell is None else feature_index(slices, "slip.mean", cell.features.config)
+        )
         spec = getattr(env, "spec", None)
         kwargs = dict(spec.kwargs) if spec is not None else {}
         return cls(

@@ -161,9 +161,9 @@ NumpyHidden = dict[str, tuple[NDArray[np.float64], NDArray[np.float64]]]
 class NumpyHPDL:
     """The same forward pass as :class:`HPDLNetwork` for one decision, in numpy (float64).
 
-    Why: for a single observation torch's per-operator overhead dominates (≈ 1 ms for the three
-    LSTM steps, fusion and MLP on one core), while the arithmetic is a few matrix-vector
-    products (≈ 0.05 ms here). Rollouts and ``predict`` use this path; training uses the torch
+    Why: for a single observation torch's per-operator overhead dominates, while the arithmetic
+    is a few matrix-vector products (`tdhl bench` keys ``hpdl_forward_torch_us`` /
+    ``hpdl_forward_numpy_us``: 554 vs 119 µs on the development machine). Rollouts and ``predict`` use this path; training uses the torch
     module. Equality with the torch module is tested; build a new one after each update.
     """
 

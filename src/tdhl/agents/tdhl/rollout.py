@@ -7,13 +7,11 @@ or is spread over worker processes, in any order — the basis of seeded, resuma
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-import torch
 from numpy.typing import NDArray
 
 from tdhl.agents.tdhl.config import TDHLConfig
@@ -24,8 +22,7 @@ from tdhl.agents.tdhl.network import (
     RunningNorm,
     numpy_masked_policy,
 )
-
-REWARD_TERMS = ("high", "low", "state", "slip")
+from tdhl.util import cap_threads
 
 
 @dataclass
@@ -220,9 +217,7 @@ def build_policy(job: RoundJob) -> Policy:
 
 def run_job(job: RoundJob) -> list[Trajectory]:
     """Run a job's episodes in this process (the pool's work function)."""
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ.setdefault(var, "1")
-    torch.set_num_threads(1)
+    cap_threads(1)
     env = _worker_env(job.env_fn)
     policy = build_policy(job)
     return [
