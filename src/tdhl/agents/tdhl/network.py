@@ -163,8 +163,9 @@ class NumpyHPDL:
 
     Why: for a single observation torch's per-operator overhead dominates, while the arithmetic
     is a few matrix-vector products (`tdhl bench` keys ``hpdl_forward_torch_us`` /
-    ``hpdl_forward_numpy_us``: 554 vs 119 µs on the development machine). Rollouts and ``predict`` use this path; training uses the torch
-    module. Equality with the torch module is tested; build a new one after each update.
+    ``hpdl_forward_numpy_us``: 554 vs 119 µs on the development machine). Rollouts and
+    ``predict`` use this path; training uses the torch module. Equality with the torch module
+    is tested; build a new one after each update.
     """
 
     def __init__(self, net: HPDLNetwork) -> None:
