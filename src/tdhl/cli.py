@@ -310,7 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser(
         "reproduce", help="train and evaluate the paper's grid, write tables, figures, report"
     )
-    rp.add_argument("--preset", required=True, choices=("smoke", "demo", "quick", "paper"))
+    rp.add_argument(
+        "--preset", required=True, choices=("smoke", "demo", "quick", "ablation", "paper")
+    )
     rp.add_argument("--backend", default="local", choices=("local", "ray"))
     rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
     rp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="cells run at once")

@@ -89,7 +89,19 @@ class Preset:
     option_overrides: tuple[tuple[str, Any], ...] = ()
     """TDHL/HL-RL config overrides applied to every such row (small batches for small budgets)."""
     flat_overrides: tuple[tuple[str, Any], ...] = ()
+    rows: tuple[str, ...] | None = None
+    """names of the rows to run (None: every row of :data:`ROWS`)."""
     description: str = ""
+
+    def select(self, rows: Sequence[Row]) -> list[Row]:
+        """The rows of ``rows`` this preset runs."""
+        if self.rows is None:
+            return list(rows)
+        known = {r.name for r in rows}
+        unknown = [name for name in self.rows if name not in known]
+        if unknown:
+            raise ValueError(f"preset {self.name!r} names unknown rows {unknown}")
+        return [r for r in rows if r.name in self.rows]
 
 
 SMALL_BATCH = (("batch_size", 32), ("epochs", 8), ("minibatches", 2))
@@ -122,6 +134,21 @@ PRESETS: dict[str, Preset] = {
         unseen_trials=100,
         option_overrides=SMALL_BATCH,
         description="every row retrained at reduced budgets, paper trial counts",
+    ),
+    "ablation": Preset(
+        "ablation",
+        tasks=("grasp_place", "slippery_vibration"),
+        seeds=(0,),
+        option_steps=200_000,
+        flat_steps=0,
+        trials=50,
+        ablation_trials=50,
+        stress_trials=0,
+        unseen_trials=0,
+        option_overrides=SMALL_BATCH,
+        rows=("TDHL-RL", "TDHL-RL w/o MF", "TDHL-RL w/o AA", "TDHL-RL w/o MF&AA"),
+        description="Figures 3-4 only: full TDHL-RL and its three ablations, same budget and "
+        "seed, basic (GraspPlace) and complex (SlipperyVibration) task, 50 trials each",
     ),
     "paper": Preset(
         "paper",
@@ -188,7 +215,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
     """The cells of a preset, train cells first."""
     out = Plan()
     for task in preset.tasks:
-        for row in rows:
+        for row in preset.select(rows):
             for seed in preset.seeds if row.trained else (0,):
                 train_key = None
                 if row.trained:
@@ -213,6 +240,8 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                     if task == "grasp_place":
                         scenarios.append(("unseen", preset.unseen_trials))
                 for scenario, trials in scenarios:
+                    if trials < 1:
+                        continue
                     out.evals.append(
                         EvalCell(
                             row.name,
