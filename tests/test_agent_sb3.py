@@ -48,7 +48,7 @@ def test_config_presets_follow_table_1_and_bad_values_are_named() -> None:
         FlatBaselineConfig(batch_size=0)
 
 
-@pytest.mark.parametrize("algo", ["dqn", "ppo", "single_modal"])
+@pytest.mark.parametrize("algo", ["dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl"])
 def test_learn_save_load_predict_equal(algo: str, tmp_path: Path) -> None:
     cfg = replace(FLAT_BASELINES[algo], learning_starts=20, n_steps=64, batch_size=16)
     env = gym.make("tdhl/GraspPlaceFlat-v0", **flat_env_kwargs(cfg, {"disturbance": "none"}))

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import copy
 import gc
+import pickle
 
 import numpy as np
 import psutil
@@ -42,6 +44,16 @@ def test_close_twice_is_fine() -> None:
     w = World()
     w.close()
     w.close()
+
+
+def test_a_world_cannot_be_copied_so_no_copy_can_disconnect_it(world: World) -> None:
+    # A pickled copy (SB3 cloudpickles closures) shared the server id and, once collected,
+    # disconnected the original mid-test: "Not connected to physics server".
+    with pytest.raises(TypeError, match="cannot be pickled or copied"):
+        copy.deepcopy(world)
+    with pytest.raises(TypeError, match="cannot be pickled or copied"):
+        pickle.dumps(world)
+    assert world.client.getNumBodies() >= 0  # still connected
 
 
 def _rollout(seed: int) -> np.ndarray:

@@ -194,6 +194,8 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 
 TASK_NAMES = ("grasp_place", "slippery_vibration", "peg_in_hole")
+TRAIN_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
+"""``tdhl.agents.registry.LEARNED_ALGOS``, spelled out so that ``--help`` stays fast."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -251,7 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--algo",
         required=True,
-        help="tdhl | hlrl | dqn | ppo | single_modal | oracle | scripted | random | fixed:<option>",
+        help="tdhl | hlrl | dqn | ppo | single_modal | tactgnn | bitouch | tactile_rl | oracle | "
+        "scripted | random | fixed:<option>",
     )
     ev.add_argument(
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
@@ -279,8 +282,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument(
         "--algo",
         required=True,
-        choices=("tdhl", "hlrl", "dqn", "ppo", "single_modal"),
-        help="tdhl (TDHL-RL), hlrl (Traditional HL-RL), flat baselines dqn, ppo, single_modal",
+        choices=TRAIN_ALGOS,
+        help="tdhl (TDHL-RL), hlrl (Traditional HL-RL), flat baselines dqn, ppo, single_modal; "
+        "SOTA-inspired tactgnn, bitouch, tactile_rl",
     )
     tr.add_argument("--task", required=True, choices=TASK_NAMES)
     tr.add_argument(

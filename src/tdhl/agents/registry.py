@@ -11,10 +11,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
-
-LEARNED_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal")
-FLAT_ALGOS = ("dqn", "ppo", "single_modal")
+FLAT_ALGOS = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
+LEARNED_ALGOS = ("tdhl", "hlrl", *FLAT_ALGOS)
 
 
 def env_for(algo: str, task: str, checkpoint: str | None = None) -> tuple[bool, dict[str, Any]]:
@@ -59,6 +57,8 @@ def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None
         return FlatBaselineAgent.load(checkpoint or shipped_policy(algo, task), env)
     if checkpoint is not None:
         raise ValueError(f"--checkpoint applies to learned agents {LEARNED_ALGOS}, not {algo!r}")
+    from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
+
     if algo in ("oracle", "scripted", "random") or algo.startswith("fixed:"):
         return make_calibration_agent(algo, env, seed=seed)
     raise ValueError(

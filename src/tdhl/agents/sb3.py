@@ -11,7 +11,10 @@ trained on the same clock (low-level steps). Observations are normalised by SB3'
 * PPO: the continuous [vx, vy, vz, ω_yaw, grip] action, lr 3e-4, γ 0.95, clip 0.2, minibatch 64,
   MLP 256-128 Tanh;
 * Single-Modal RL: DQN's learner on pressure-only observations, γ 0.9, batch 32, 128-64 ReLU,
-  ε 0.1 decaying ×0.99 (Table 1's column).
+  ε 0.1 decaying ×0.99 (Table 1's column);
+* the SOTA-inspired agents of Table 5 (``tactgnn``, ``bitouch``, ``tactile_rl``): PPO's column
+  with a taxel-graph encoder, pressure-only CNN + domain randomisation, or haptic-guidance reward
+  shaping — see :mod:`tdhl.agents.sota` for what each keeps and simplifies.
 
 The wrappers and hyper-parameters are the paper's; everything else is SB3's defaults, named in
 :class:`FlatBaselineConfig`.
@@ -22,7 +25,7 @@ from __future__ import annotations
 import io
 import os
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -102,6 +105,16 @@ class FlatBaselineConfig:
     """DQN: steps between target-network copies."""
     modalities: tuple[str, ...] | None = None
     """tactile modalities in the observation (None: all; Single-Modal RL: pressure only)."""
+    extractor: str = "mlp"
+    """observation encoder: ``mlp`` (SB3's: flatten and concatenate), ``taxel_gnn`` (graph
+    network over the taxel grids) or ``pressure_cnn`` (CNN over the pressure maps); the last two
+    need ``raw_pressure``."""
+    raw_pressure: bool = False
+    """add the raw 2×32×32 pressure maps to the observation (key ``pressure``)."""
+    domain_randomization: bool = False
+    """train under :class:`~tdhl.agents.sota.TactileDomainRandomization`."""
+    haptic_guidance: bool = False
+    """train on the env reward plus :class:`~tdhl.agents.sota.HapticGuidance` shaping."""
     extra: dict[str, Any] = field(default_factory=dict)
     """further keyword arguments for the SB3 constructor."""
 
@@ -118,6 +131,16 @@ class FlatBaselineConfig:
                 raise ValueError(
                     f"FlatBaselineConfig.{name} must be an integer >= 1, got {value!r}"
                 )
+        if self.extractor not in ("mlp", "taxel_gnn", "pressure_cnn"):
+            raise ValueError(
+                "FlatBaselineConfig.extractor must be mlp, taxel_gnn or pressure_cnn, "
+                f"got {self.extractor!r}"
+            )
+        if self.extractor != "mlp" and not self.raw_pressure:
+            raise ValueError(
+                f"FlatBaselineConfig.extractor {self.extractor!r} reads the pressure maps: "
+                "set raw_pressure=True"
+            )
         for name in ("lr", "gamma", "epsilon", "epsilon_decay", "clip"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
@@ -133,11 +156,30 @@ FLAT_BASELINES: dict[str, FlatBaselineConfig] = {
 }
 """Table 1's columns, by ``--algo`` name."""
 
+_PPO = FLAT_BASELINES["ppo"]
+FLAT_BASELINES.update(
+    {
+        "tactgnn": replace(_PPO, extractor="taxel_gnn", raw_pressure=True),
+        "bitouch": replace(
+            _PPO,
+            modalities=("pressure",),
+            extractor="pressure_cnn",
+            raw_pressure=True,
+            domain_randomization=True,
+        ),
+        "tactile_rl": replace(_PPO, haptic_guidance=True),
+    }
+)
+"""The SOTA-inspired agents of Table 5 (:mod:`tdhl.agents.sota`): Table 1's PPO learner with
+each method's central idea; the paper gives no hyper-parameters for them."""
+
 
 def flat_env_kwargs(config: FlatBaselineConfig, env_kwargs: dict[str, Any]) -> dict[str, Any]:
     out = dict(env_kwargs)
     if config.modalities is not None:
         out["modalities"] = tuple(config.modalities)
+    if config.raw_pressure:
+        out["raw_pressure"] = True
     return out
 
 
@@ -173,7 +215,10 @@ class FlatBaselineAgent:
         from stable_baselines3.common.monitor import Monitor
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
+        from tdhl.agents.sota import HapticGuidance, TactileDomainRandomization
+
         agent = self
+        self._randomizer: TactileDomainRandomization | None = None
 
         class _Count(gym.Wrapper[Any, Any, Any, Any]):
             def reset(self, **kwargs: Any) -> Any:
@@ -182,9 +227,16 @@ class FlatBaselineAgent:
 
         def make() -> gym.Env[Any, Any]:
             wrapped: gym.Env[Any, Any] = _Count(env)
+            if self.config.domain_randomization:
+                self._randomizer = TactileDomainRandomization(wrapped, seed=self.seed)
+                wrapped = self._randomizer
             if self.config.learner == "dqn":
                 wrapped = DiscreteFlatActions(wrapped)
-            return Monitor(wrapped)
+            # The Monitor (and so curve.csv) sees the env's own return; shaping goes outside it.
+            wrapped = Monitor(wrapped)
+            if self.config.haptic_guidance:
+                wrapped = HapticGuidance(wrapped)
+            return wrapped
 
         vec = VecNormalize(DummyVecEnv([make]), norm_obs=True, norm_reward=False, clip_obs=10.0)
         vec.seed(self.seed)
@@ -197,7 +249,12 @@ class FlatBaselineAgent:
         cfg = self.config
         vec = self._wrap(env)
         act = torch.nn.ReLU if cfg.activation == "relu" else torch.nn.Tanh
-        policy_kwargs = {"net_arch": list(cfg.net_arch), "activation_fn": act}
+        from tdhl.agents.sota import features_extractor
+
+        policy_kwargs: dict[str, Any] = {"net_arch": list(cfg.net_arch), "activation_fn": act}
+        extractor = features_extractor(cfg.extractor)
+        if extractor is not None:
+            policy_kwargs["features_extractor_class"] = extractor
         common: dict[str, Any] = {
             "learning_rate": cfg.lr,
             "gamma": cfg.gamma,
@@ -238,7 +295,11 @@ class FlatBaselineAgent:
         """Train until ``total_steps`` control ticks in all (SB3 counts one tick per step)."""
         remaining = int(total_steps) - int(self.model.num_timesteps)
         if remaining > 0:
-            self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
+            try:
+                self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
+            finally:
+                if self._randomizer is not None:  # leave the env nominal for evaluation
+                    self._randomizer.restore()
         return self
 
     def predict(
@@ -260,7 +321,9 @@ class FlatBaselineAgent:
     def save(self, path: str | os.PathLike[str]) -> Path:
         """One zip: SB3's model zip, the normaliser statistics and the config, atomically."""
         model_buf = io.BytesIO()
-        self.model.save(model_buf)
+        # DQN's per-episode ε schedule closes over this agent (and so the env): SB3 would
+        # cloudpickle it; it is rebuilt by load() instead.
+        self.model.save(model_buf, exclude=["exploration_schedule"])
         import pickle
 
         stats = pickle.dumps(

@@ -97,7 +97,9 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         if self.raw_pressure:
             frame = self.task.cell.frame
             p = np.zeros(2 * 32 * 32) if frame is None else frame.pressure.reshape(-1)
-            out["pressure"] = np.nan_to_num(p, nan=0.0).astype(np.float32)
+            # Noise can push an unloaded taxel below zero; a pressure reading cannot be.
+            p = np.clip(np.nan_to_num(p, nan=0.0), 0.0, OBS_BOUND)
+            out["pressure"] = p.astype(np.float32)
         return out
 
     def _reset_task(self, seed: int | None, options: dict[str, Any] | None) -> ObsDict:

@@ -42,7 +42,8 @@ class Row:
     overrides: tuple[tuple[str, Any], ...] = ()
     """agent config overrides (the ablation switches)."""
     group: str = "main"
-    """``main`` (Tables 2-4), ``ablation`` (Figures 3-4) or ``calibration``."""
+    """``main`` (Tables 2-4), ``sota`` (Table 5), ``ablation`` (Figures 3-4) or
+    ``calibration``."""
 
     @property
     def trained(self) -> bool:
@@ -58,13 +59,16 @@ ROWS: tuple[Row, ...] = (
     Row("TDHL-RL w/o MF", "tdhl", (("fusion", False),), "ablation"),
     Row("TDHL-RL w/o AA", "tdhl", (("adaptive", False),), "ablation"),
     Row("TDHL-RL w/o MF&AA", "tdhl", (("adaptive", False), ("fusion", False)), "ablation"),
+    Row("TactGNN-inspired", "tactgnn", (), "sota"),
+    Row("Bi-Touch-inspired", "bitouch", (), "sota"),
+    Row("Tactile-RL-inspired", "tactile_rl", (), "sota"),
     Row("scripted", "scripted", (), "calibration"),
     Row("oracle (privileged)", "oracle", (), "calibration"),
 )
-"""Every row the paper compares that exists in this code. The SOTA-inspired agents of Table 5
-(TactGNN-, Bi-Touch-, Tactile-RL-inspired) are not built yet; the report says so."""
+"""Every row the paper compares. The SOTA-inspired rows (Table 5) are re-implementations of each
+method's central idea (:mod:`tdhl.agents.sota`), not the published systems."""
 
-FLAT = ("dqn", "ppo", "single_modal")
+FLAT = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
 
 
 @dataclass(frozen=True)

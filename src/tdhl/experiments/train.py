@@ -26,9 +26,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from tdhl.agents.registry import LEARNED_ALGOS as TRAINABLE_ALGOS
 from tdhl.util import atomic_write_json, atomic_write_text
 
-TRAINABLE_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal")
 FLAT_SAVE_EVERY = 20_000
 """Flat baselines: control ticks between two checkpoints."""
 
@@ -38,8 +38,8 @@ class TrainConfig:
     """One training run."""
 
     algo: str
-    """``tdhl`` (TDHL-RL), ``hlrl`` (Traditional HL-RL) or a flat baseline ``dqn`` | ``ppo`` |
-    ``single_modal``."""
+    """``tdhl`` (TDHL-RL), ``hlrl`` (Traditional HL-RL), a flat baseline ``dqn`` | ``ppo`` |
+    ``single_modal``, or a SOTA-inspired one ``tactgnn`` | ``bitouch`` | ``tactile_rl``."""
     task: str
     """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
     out: str

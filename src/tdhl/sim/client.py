@@ -25,6 +25,13 @@ class PhysicsClient:
             raise RuntimeError(f"could not connect to PyBullet (mode {connection_mode})")
         self._pid = os.getpid()
 
+    def __getstate__(self) -> Any:
+        # A copy would share the server and disconnect it when collected (its World's __del__),
+        # killing the original's simulation: refuse, loudly, instead.
+        raise TypeError(
+            "a PhysicsClient is bound to a live physics server and cannot be pickled or copied"
+        )
+
     @property
     def client_id(self) -> int:
         return self._client
