@@ -31,6 +31,21 @@ def test_plan_has_every_row_per_task_and_stable_unique_keys() -> None:
     trained = {c.key for c in cells.train}
     assert all(c.train_key in trained for c in cells.evals if c.train_key is not None)
     assert {c.scenario for c in cells.evals} == {"default", "stress", "unseen"}
+    sota = {c.row for c in cells.evals if c.group == "sota"}
+    assert sota == {"TactGNN-inspired", "Bi-Touch-inspired", "Tactile-RL-inspired"}
+
+
+def test_a_preset_may_name_its_rows() -> None:
+    cells = plan(PRESETS["ablation"])
+    assert {c.row for c in cells.train} == {
+        "TDHL-RL", "TDHL-RL w/o MF", "TDHL-RL w/o AA", "TDHL-RL w/o MF&AA"
+    }  # fmt: skip
+    assert {c.scenario for c in cells.evals} == {"default"}  # stress/unseen: 0 trials, no cell
+    assert all(c.trials == 50 for c in cells.evals)
+    from dataclasses import replace
+
+    with pytest.raises(ValueError, match="unknown rows"):
+        plan(replace(PRESETS["ablation"], rows=("TDHL-RL", "TDHL")))
 
 
 def test_convergence_rule_and_welch() -> None:
@@ -86,6 +101,8 @@ def test_smoke_preset_killed_and_resumed_finishes_without_redoing_cells(tmp_path
     report = (out / "report.md").read_text()
     for name in ("TDHL-RL", "DQN", "PPO", "Single-Modal RL", "Traditional HL-RL", "w/o MF&AA"):
         assert name in report
+    assert "Table 5 analogue" in report and "TactGNN-inspired" in report
+    assert (out / "tables" / "sota.csv").is_file()
     assert not list(out.rglob("*.tmp"))
 
 

@@ -243,6 +243,9 @@ def _ablation_figure(pools: list[tuple[str, dict[str, Any]]], title: str) -> Any
     return fig
 
 
+SOTA_ROWS = ("TDHL-RL", "TactGNN-inspired", "Bi-Touch-inspired", "Tactile-RL-inspired")
+
+
 def write_report(body: dict[str, Any], root: Path) -> None:
     grouped = _group_evals(body["eval"])
     tasks = body["preset"]["tasks"]
@@ -260,7 +263,8 @@ def write_report(body: dict[str, Any], root: Path) -> None:
         "Every measured number below comes from this run. The `paper` columns are the paper's "
         "reported values, shown as targets only. Success CIs: Wilson 95 %; p-values: two-sided "
         "Welch t-tests against TDHL-RL on per-trial values. The SOTA-inspired rows of Table 5 "
-        "are not built yet.",
+        "re-implement each method's central idea on our envs (tdhl.agents.sota), not the "
+        "published systems.",
         "",
     ]
     tables: dict[str, str] = {}
@@ -311,6 +315,24 @@ def write_report(body: dict[str, Any], root: Path) -> None:
         _markdown(conv_header, conv_rows),
     ]
     md += [""]
+    sota_task = "peg_in_hole" if "peg_in_hole" in tasks else next(iter(tasks), None)
+    if sota_task is not None:
+        header, rows = _table(grouped, sota_task, "default", "sota", SOTA_ROWS)
+        if len(rows) > 1:
+            conv = {r[1]: r[2] for r in conv_rows if r[0] == sota_task}
+            measured = header.index("paper success %")
+            header = [*header[:measured], "convergence step", "paper success %",
+                      "paper convergence steps", "paper time s"]  # fmt: skip
+            out_rows = []
+            for r in rows:
+                paper = PAPER["sota"].get(r[0], {})
+                out_rows.append(
+                    [*r[:measured], conv.get(r[0]), paper.get("success"),
+                     paper.get("convergence_steps"), paper.get("time_s")]
+                )  # fmt: skip
+            tables["sota.csv"] = _csv_text(header, out_rows)
+            md += [f"## Table 5 analogue: SOTA-inspired agents ({sota_task})", ""]
+            md += [_markdown(header, out_rows), ""]
     figures: dict[str, Any] = {}
     if "grasp_place" in tasks:
         figures["fig1_reward_basic.png"] = _curve_figure(
