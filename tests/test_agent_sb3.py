@@ -18,6 +18,7 @@ from tdhl.agents.sb3 import (
     DiscreteFlatActions,
     FlatBaselineAgent,
     FlatBaselineConfig,
+    compact_flat_policy,
     flat_env_kwargs,
 )
 
@@ -59,11 +60,16 @@ def test_learn_save_load_predict_equal(algo: str, tmp_path: Path) -> None:
             assert env.observation_space["tactile"].shape[0] < 100
         path = agent.save(tmp_path / "a.zip")
         loaded = FlatBaselineAgent.load(path, env)
+        half = compact_flat_policy(path, tmp_path / "h.zip")  # shipped form
+        assert half.stat().st_size < 0.6 * path.stat().st_size
+        compact = FlatBaselineAgent.load(half, env)
         obs, _ = env.reset(seed=4)
         for _ in range(3):
             a1, _ = agent.predict(obs)
             a2, _ = loaded.predict(obs)
             np.testing.assert_allclose(a1, a2)
+            if cfg.learner == "ppo":  # float16 weights: close (DQN's argmax may tie-break)
+                np.testing.assert_allclose(compact.predict(obs)[0], a1, atol=2e-2)
             assert a1.shape == (5,) and np.all(np.abs(a1) <= 1.0)
             obs, *_ = env.step(a1)
     finally:

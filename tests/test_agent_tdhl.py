@@ -98,6 +98,13 @@ def test_save_load_predict_equal_and_mask_respected(tmp_path: Path) -> None:
     path = agent.save(tmp_path / "a.pt")
     small = agent.save(tmp_path / "p.pt", with_training=False)
     assert small.stat().st_size < path.stat().st_size
+    half = TDHLAgent.compact(path, tmp_path / "h.pt")  # shipped form: float16 weights
+    assert half.stat().st_size < 0.7 * small.stat().st_size
+    compact = TDHLAgent.load(half, env)
+    with pytest.raises(AssertionError):  # really rounded, yet close
+        assert _same(_weights(compact), _weights(agent))
+    for k, v in _weights(agent).items():
+        torch.testing.assert_close(_weights(compact)[k], v, atol=2e-3, rtol=1e-2)
     for loaded in (TDHLAgent.load(path, env), TDHLAgent.load(small, env)):
         obs, info = env.reset(seed=2)
         s1 = s2 = None

@@ -130,3 +130,33 @@ def test_local_and_ray_backends_agree_on_a_small_grid(tmp_path: Path) -> None:
     assert outcome(bodies["local"]) == outcome(bodies["ray"])
     # TDHL-RL: default + stress; scripted: default.
     assert len(bodies["ray"]["eval"]) == 3
+
+
+@pytest.mark.slow
+def test_shipped_policies_feed_the_demo_preset(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from tdhl.experiments.reproduce import run_preset, ship_policies
+
+    tiny = replace(PRESETS["smoke"], name="tiny", tasks=("peg_in_hole",), trials=1)
+    tiny = replace(tiny, rows=("TDHL-RL", "DQN", "scripted"), stress_trials=0)
+    run_preset(tiny, str(tmp_path / "run"), workers=1, progress=False)
+    dest = tmp_path / "policies"
+    shipped = ship_policies(tiny, str(tmp_path / "run"), str(dest))
+    assert sorted(p.name for p in shipped) == ["dqn_peg_in_hole.zip", "tdhl-rl_peg_in_hole.pt"]
+    assert (dest / "tdhl-rl_peg_in_hole.curve.csv").is_file()
+    manifest = json.loads((dest / "MANIFEST.json").read_text())
+    assert {p["cell"]["row"] for p in manifest["policies"]} == {"TDHL-RL", "DQN"}
+
+    demo = replace(PRESETS["demo"], tasks=("peg_in_hole",), shipped=str(dest), trials=1)
+    demo = replace(demo, rows=tiny.rows, stress_trials=0, timeout_s=tiny.timeout_s)
+    body = run_preset(demo, str(tmp_path / "demo"), workers=1, progress=False)
+    assert body["train"] == []  # nothing trained: the shipped policies are evaluated
+    used = {e["cell"]["row"]: e["cell"]["checkpoint"] for e in body["eval"]}
+    assert used["TDHL-RL"].endswith("tdhl-rl_peg_in_hole.pt") and used["scripted"] is None
+    assert {c["row"] for c in body["curves"]} == {"TDHL-RL", "DQN"}
+    assert (tmp_path / "demo" / "figures" / "fig2_success_complex.png").is_file()
+
+    (dest / "dqn_peg_in_hole.zip").unlink()
+    with pytest.raises(FileNotFoundError, match="dqn_peg_in_hole.zip is missing"):
+        run_preset(demo, str(tmp_path / "demo2"), workers=1, progress=False)

@@ -165,6 +165,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         address=args.address,
         progress=not args.json,
     )
+    shipped: list[str] = []
+    if args.ship_policies is not None:
+        from tdhl.experiments.reproduce import PRESETS, ship_policies
+
+        shipped = [
+            str(p) for p in ship_policies(PRESETS[args.preset], args.out, args.ship_policies)
+        ]
     result = {
         "out": args.out,
         "preset": args.preset,
@@ -172,6 +179,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         "eval_cells": len(body["eval"]),
         "report": os.path.join(args.out, "report.md"),
     }
+    if args.ship_policies is not None:
+        result["shipped_policies"] = len(shipped)
     _print_result(result, args.json, width=12)
     return 0
 
@@ -321,6 +330,13 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
     rp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="cells run at once")
     rp.add_argument("--out", required=True, help="run folder (cells/, report.md, results.json)")
+    rp.add_argument(
+        "--ship-policies",
+        metavar="DIR",
+        default=None,
+        help="then copy the trained policies, small, to DIR (the demo preset reads "
+        "src/tdhl/assets/policies/quick/)",
+    )
     rp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     rp.set_defaults(func=_cmd_reproduce)
 

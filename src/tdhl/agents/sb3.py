@@ -50,6 +50,8 @@ _MOTIONS = np.array(
 )
 _GRIPS = np.array([-1.0, (8.0 - 3.0) / 87.0, (25.0 - 3.0) / 87.0], dtype=np.float32)
 """Flat grip commands: open, 8 N, 25 N (the flat env closes with 3 + grip·87 N)."""
+COMPACT_ENTRY = "policy_half.pt"
+"""The entry of a compact (shipped) flat checkpoint holding the float16 policy weights."""
 
 
 class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
@@ -350,7 +352,11 @@ class FlatBaselineAgent:
         p = Path(path)
         try:
             with zipfile.ZipFile(p) as zf:
-                model_bytes = zf.read("model.zip")
+                names = set(zf.namelist())
+                model_bytes = zf.read("model.zip") if "model.zip" in names else None
+                policy_bytes = zf.read(COMPACT_ENTRY) if COMPACT_ENTRY in names else None
+                if model_bytes is None and policy_bytes is None:
+                    raise KeyError("neither model.zip nor " + COMPACT_ENTRY)
                 meta = pickle.loads(zf.read("tdhl.pkl"))
         except FileNotFoundError:
             raise FileNotFoundError(f"no flat-baseline checkpoint at {p}") from None
@@ -362,8 +368,14 @@ class FlatBaselineAgent:
             cfg_d["modalities"] = tuple(cfg_d["modalities"])
         config = FlatBaselineConfig(**cfg_d)
         agent = cls(str(meta["algo"]), env, config, int(meta["seed"]))
-        learner = DQN if config.learner == "dqn" else PPO
-        agent.model = learner.load(io.BytesIO(model_bytes), env=agent.vec, device="cpu")
+        if model_bytes is not None:
+            learner = DQN if config.learner == "dqn" else PPO
+            agent.model = learner.load(io.BytesIO(model_bytes), env=agent.vec, device="cpu")
+        else:  # a compact (shipped) policy: weights only, stored as float16
+            import torch
+
+            state = torch.load(io.BytesIO(policy_bytes or b""), weights_only=True)
+            agent.model.policy.load_state_dict({k: v.float() for k, v in state.items()})
         agent.vec.obs_rms = meta["obs_rms"]
         agent.episodes = int(meta["episodes"])
         if config.learner == "dqn":
@@ -374,10 +386,30 @@ class FlatBaselineAgent:
         return agent
 
 
+def compact_flat_policy(src: str | os.PathLike[str], dest: str | os.PathLike[str]) -> Path:
+    """A small copy of a flat-baseline checkpoint for shipping: the policy weights as float16,
+    the normaliser and the config; no optimiser, no replay buffer (so it cannot resume
+    training). :meth:`FlatBaselineAgent.load` reads it like the full file."""
+    import torch
+
+    with zipfile.ZipFile(src) as zf:
+        meta = zf.read("tdhl.pkl")
+        with zipfile.ZipFile(io.BytesIO(zf.read("model.zip"))) as model_zip:
+            state = torch.load(io.BytesIO(model_zip.read("policy.pth")), weights_only=True)
+    buf = io.BytesIO()
+    torch.save({k: v.half() if v.is_floating_point() else v for k, v in state.items()}, buf)
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr(COMPACT_ENTRY, buf.getvalue())
+        zf.writestr("tdhl.pkl", meta)
+    return atomic_write_bytes(dest, out.getvalue())
+
+
 __all__ = [
     "FLAT_BASELINES",
     "DiscreteFlatActions",
     "FlatBaselineAgent",
     "FlatBaselineConfig",
+    "compact_flat_policy",
     "flat_env_kwargs",
 ]

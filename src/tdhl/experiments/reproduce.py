@@ -21,11 +21,14 @@ import fcntl
 import hashlib
 import json
 import multiprocessing as mp
+import re
+import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +98,9 @@ class Preset:
     flat_overrides: tuple[tuple[str, Any], ...] = ()
     rows: tuple[str, ...] | None = None
     """names of the rows to run (None: every row of :data:`ROWS`)."""
+    shipped: str | None = None
+    """evaluate the policies shipped in ``tdhl/assets/policies/<shipped>/`` (written by
+    ``--ship-policies`` from a run of the preset of that name) instead of training."""
     description: str = ""
 
     def select(self, rows: Sequence[Row]) -> list[Row]:
@@ -155,6 +161,20 @@ PRESETS: dict[str, Preset] = {
         description="Figures 3-4 only: full TDHL-RL and its three ablations, same budget and "
         "seed, basic (GraspPlace) and complex (SlipperyVibration) task, 50 trials each",
     ),
+    "demo": Preset(
+        "demo",
+        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        seeds=(0,),
+        option_steps=0,
+        flat_steps=0,
+        trials=10,
+        ablation_trials=10,
+        stress_trials=5,
+        unseen_trials=5,
+        shipped="quick",
+        description="the policies a `quick` run trained (shipped in the package) evaluated on "
+        "every task, 5-10 trials per cell, and the full report: minutes, no training",
+    ),
     "paper": Preset(
         "paper",
         tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
@@ -205,15 +225,36 @@ class EvalCell:
     timeout_s: float
     train_key: str | None = None
 
+    checkpoint: str | None = None
+    """a shipped policy, relative to ``tdhl/assets/policies/`` (demo preset)."""
+
     @property
     def key(self) -> str:
-        return "eval-" + _key(asdict(self))
+        fields = asdict(self)
+        if fields["checkpoint"] is None:  # keys of runs made before the field existed hold
+            del fields["checkpoint"]
+        return "eval-" + _key(fields)
 
 
 @dataclass
 class Plan:
     train: list[TrainCell] = field(default_factory=list)
     evals: list[EvalCell] = field(default_factory=list)
+
+
+def row_slug(name: str) -> str:
+    """A file-name form of a row name: ``TDHL-RL w/o MF&AA`` → ``tdhl-rl-wo-mf-aa``."""
+    return re.sub(r"[^a-z0-9]+", "-", name.lower().replace("w/o", "wo")).strip("-")
+
+
+def shipped_name(row: Row, task: str) -> str:
+    """File name of ``row``'s shipped policy for ``task``."""
+    return f"{row_slug(row.name)}_{task}.{'zip' if row.algo in FLAT else 'pt'}"
+
+
+def policies_dir() -> Path:
+    """Where the package's shipped policies lie."""
+    return Path(str(resources.files("tdhl") / "assets" / "policies"))
 
 
 def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
@@ -223,7 +264,10 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
         for row in preset.select(rows):
             for seed in preset.seeds if row.trained else (0,):
                 train_key = None
-                if row.trained:
+                checkpoint = None
+                if row.trained and preset.shipped is not None:
+                    checkpoint = f"{preset.shipped}/{shipped_name(row, task)}"
+                elif row.trained:
                     flat = row.algo in FLAT
                     extra = preset.flat_overrides if flat else preset.option_overrides
                     cell = TrainCell(
@@ -258,6 +302,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                             row.group,
                             preset.timeout_s,
                             train_key,
+                            checkpoint,
                         )
                     )
     return out
@@ -333,6 +378,14 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
     if cell.train_key is not None:
         name = "policy.zip" if cell.algo in FLAT else "policy.pt"
         checkpoint = str(Path(root) / "cells" / cell.train_key / "run" / name)
+    elif cell.checkpoint is not None:
+        path = policies_dir() / cell.checkpoint
+        if not path.is_file():
+            raise FileNotFoundError(
+                f"shipped policy {path} is missing: produce it with `tdhl reproduce --preset "
+                f"{cell.checkpoint.split('/')[0]} --out DIR --ship-policies {path.parent}`"
+            )
+        checkpoint = str(path)
     scenario = {
         "default": {"disturbance": "default"},
         "stress": {"disturbance": "stress"},
@@ -442,11 +495,6 @@ def reproduce(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run (or finish) a preset's grid and write the report; returns ``results.json``'s body."""
-    if preset_name == "demo":
-        raise ValueError(
-            "preset 'demo' is not built yet: it evaluates the shipped checkpoints of every "
-            "algorithm, and only TDHL-RL ships one so far; use --preset smoke or quick"
-        )
     if preset_name not in PRESETS:
         raise ValueError(f"unknown preset {preset_name!r}; known: {', '.join(PRESETS)}")
     return run_preset(PRESETS[preset_name], out, backend, workers, address, progress)
@@ -497,6 +545,13 @@ def run_preset(
         evals = _run_all(run_eval_cell, cells.evals, str(root), workers, tick)
     from tdhl.experiments.report import write_report
 
+    curves = []
+    if preset.shipped is not None:  # the training curves shipped beside the policies
+        for c in cells.evals:
+            if c.checkpoint is not None and c.scenario == "default":
+                path = (policies_dir() / c.checkpoint).with_suffix(".curve.csv")
+                if path.is_file():
+                    curves.append({"task": c.task, "row": c.row, "path": str(path)})
     body = {
         "preset": asdict(preset),
         "command": (
@@ -506,7 +561,42 @@ def run_preset(
         "date": time.strftime("%Y-%m-%d"),
         "train": trains,
         "eval": evals,
+        "curves": curves,
     }
     write_report(body, root)
     atomic_write_json(root / "results.json", body)
     return body
+
+
+def ship_policies(preset: Preset, out: str, dest: str, rows: Sequence[Row] = ROWS) -> list[Path]:
+    """Copy every trained policy of a finished run of ``preset`` in ``out`` to ``dest`` in the
+    small shipping form (float16 weights, no training state) as ``<row>_<task>.{pt,zip}``, with
+    its training curve (``.curve.csv``) and a ``MANIFEST.json`` saying where each came from."""
+    from tdhl.agents.sb3 import compact_flat_policy
+    from tdhl.agents.tdhl import TDHLAgent
+
+    root, target = Path(out), Path(dest)
+    by_name = {r.name: r for r in rows}
+    written: list[Path] = []
+    manifest = []
+    for cell in plan(preset, rows).train:
+        run = root / "cells" / cell.key / "run"
+        flat = cell.algo in FLAT
+        src = run / ("policy.zip" if flat else "policy.pt")
+        if not (root / "cells" / cell.key / "result.json").is_file() or not src.is_file():
+            raise FileNotFoundError(f"{src}: the run of cell {cell.key} is not finished")
+        name = shipped_name(by_name[cell.row], cell.task)
+        if flat:
+            written.append(compact_flat_policy(src, target / name))
+        else:
+            written.append(TDHLAgent.compact(src, target / name))
+        curve = target / Path(name).with_suffix(".curve.csv").name
+        tmp = curve.with_name(f".{curve.name}.tmp")
+        shutil.copyfile(run / "curve.csv", tmp)
+        tmp.replace(curve)
+        manifest.append({"file": name, "cell": asdict(cell), "key": cell.key})
+    atomic_write_json(
+        target / "MANIFEST.json",
+        {"preset": asdict(preset), "date": time.strftime("%Y-%m-%d"), "policies": manifest},
+    )
+    return written

@@ -478,6 +478,17 @@ class TDHLAgent:
         return atomic_write_bytes(path, buf.getvalue())
 
     @staticmethod
+    def compact(src: str | os.PathLike[str], dest: str | os.PathLike[str]) -> Path:
+        """A small copy of a checkpoint for shipping: no training state, network weights as
+        float16 (``load`` casts them back)."""
+        data = torch.load(Path(src), map_location="cpu", weights_only=True)
+        data.pop("training", None)
+        data["net"] = {k: v.half() if v.is_floating_point() else v for k, v in data["net"].items()}
+        buf = io.BytesIO()
+        torch.save(data, buf)
+        return atomic_write_bytes(dest, buf.getvalue())
+
+    @staticmethod
     def peek_config(path: str | os.PathLike[str]) -> TDHLConfig:
         """The config a checkpoint was trained with (e.g. to build its env: w/o AA runs the
         options without the slip loop)."""
@@ -518,7 +529,9 @@ class TDHLAgent:
             meta = replace(meta, env_id=live.env_id, env_kwargs=live.env_kwargs)
         config = TDHLConfig.from_dict(data["config"])
         agent = cls(env, config, int(data["seed"]), workers=workers, env_fn=env_fn, meta=meta)
-        agent.net.load_state_dict(data["net"])
+        agent.net.load_state_dict(
+            {k: v.float() if v.is_floating_point() else v for k, v in data["net"].items()}
+        )
         agent.tactile_norm.load_state_dict(data["tactile_norm"])
         agent.state_norm.load_state_dict(data["state_norm"])
         agent._policy = None
