@@ -158,5 +158,5 @@ def test_shipped_policies_feed_the_demo_preset(tmp_path: Path) -> None:
     assert (tmp_path / "demo" / "figures" / "fig2_success_complex.png").is_file()
 
     (dest / "dqn_peg_in_hole.zip").unlink()
-    with pytest.raises(FileNotFoundError, match="dqn_peg_in_hole.zip is missing"):
+    with pytest.raises(FileNotFoundError, match=r"dqn_peg_in_hole\.zip is missing"):
         run_preset(demo, str(tmp_path / "demo2"), workers=1, progress=False)
