@@ -185,6 +185,31 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from tdhl.experiments.tune import tune_grid
+
+    body = tune_grid(
+        args.algo,
+        args.task,
+        args.grid,
+        args.out,
+        backend=args.backend,
+        workers=args.workers,
+        address=args.address,
+        progress=not args.json,
+    )
+    result = {
+        "algo": args.algo,
+        "task": args.task,
+        "trials": len(body["trials"]),
+        "best_params": body["best"]["params"],
+        "best_mean_success_rate": body["best"]["mean_success_rate"],
+        "out": args.out,
+    }
+    _print_result(result, args.json, width=24)
+    return 0
+
+
 def _cmd_record(args: argparse.Namespace) -> int:
     from tdhl.experiments.record import record_episode
 
@@ -339,6 +364,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     rp.set_defaults(func=_cmd_reproduce)
+
+    tu = sub.add_parser("tune", help="grid search over an algorithm's hyper-parameters")
+    tu.add_argument("--algo", required=True, choices=TRAIN_ALGOS)
+    tu.add_argument("--task", required=True, choices=TASK_NAMES)
+    tu.add_argument("--grid", required=True, help="grid YAML (fields → values; see tdhl tune)")
+    tu.add_argument("--backend", default="local", choices=("local", "ray"))
+    tu.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
+    tu.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    tu.add_argument("--out", required=True, help="tuning folder (cells/, tune.json, best.yaml)")
+    tu.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    tu.set_defaults(func=_cmd_tune)
 
     rec = sub.add_parser("record", help="video of one episode with the tactile maps beside it")
     rec.add_argument("--task", required=True, choices=TASK_NAMES)

@@ -227,12 +227,16 @@ class EvalCell:
 
     checkpoint: str | None = None
     """a shipped policy, relative to ``tdhl/assets/policies/`` (demo preset)."""
+    eval_seed: int = 0
+    """base seed of the trials (0: the test seeds; ``tdhl tune`` validates on others)."""
 
     @property
     def key(self) -> str:
         fields = asdict(self)
-        if fields["checkpoint"] is None:  # keys of runs made before the field existed hold
-            del fields["checkpoint"]
+        # Fields added later leave the keys of earlier runs' cells as they were at default.
+        for name, default in (("checkpoint", None), ("eval_seed", 0)):
+            if fields[name] == default:
+                del fields[name]
         return "eval-" + _key(fields)
 
 
@@ -396,7 +400,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
             algo=cell.algo,
             task=cell.task,
             trials=cell.trials,
-            seed=0,
+            seed=cell.eval_seed,
             checkpoint=checkpoint,
             timeout_s=cell.timeout_s,
             **scenario,  # type: ignore[arg-type]

@@ -1,0 +1,82 @@
+"""``tdhl tune``: grid files checked, trials keyed and resumable, local and Ray Tune agree."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tdhl.experiments.tune import VALIDATION_SEED, load_grid, plan_tune, tune_grid
+
+GRID = """
+steps: 300
+eval_trials: 2
+timeout_s: 6
+grid:
+  lr: [0.001, 0.0003]
+  learning_starts: [50]
+"""
+
+
+def _grid(tmp_path: Path, text: str = GRID) -> Path:
+    path = tmp_path / "grid.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_grid_files_are_checked_and_name_what_is_wrong(tmp_path: Path) -> None:
+    grid = load_grid(_grid(tmp_path), "dqn")
+    assert grid.combinations() == [
+        {"lr": 0.001, "learning_starts": 50}, {"lr": 0.0003, "learning_starts": 50}
+    ]  # fmt: skip
+    trials = plan_tune("dqn", "peg_in_hole", grid)
+    assert len({t.key for _, t, _ in trials}) == 2
+    assert all(v.eval_seed == VALIDATION_SEED and v.train_key == t.key for _, t, v in trials)
+    cases = {
+        "grid:\n  lr_rate: [0.1]\n": r"grid\.lr_rate is not a FlatBaselineConfig field",
+        "grid:\n  lr: 0.1\n": r"grid\.lr must be a non-empty list",
+        "grid:\n  gamma: [2.0]\n": r"not a valid config.*gamma",
+        "grids:\n  lr: [0.1]\n": "unknown top-level keys",
+        "- 1\n- 2\n": "expected a mapping",
+    }
+    for text, message in cases.items():
+        with pytest.raises(ValueError, match=message):
+            load_grid(_grid(tmp_path, text), "dqn")
+    with pytest.raises(ValueError, match="TDHLConfig field"):
+        load_grid(_grid(tmp_path, "grid:\n  learning_starts: [1]\n"), "tdhl")
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        load_grid(tmp_path / "nope.yaml", "dqn")
+
+
+def test_local_tune_writes_the_choice_and_skips_finished_trials(tmp_path: Path) -> None:
+    out = tmp_path / "tune"
+    body = tune_grid("dqn", "peg_in_hole", str(_grid(tmp_path)), str(out), workers=1,
+                     progress=False)  # fmt: skip
+    assert len(body["trials"]) == 2
+    assert body["best"]["params"] in [t["params"] for t in body["trials"]]
+    assert max(t["success_rate"] for t in body["trials"]) == body["best"]["mean_success_rate"]
+    assert json.loads((out / "tune.json").read_text())["best"] == body["best"]
+    assert "lr:" in (out / "best.yaml").read_text()
+    results = {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}
+    assert len(results) == 4
+    again = tune_grid("dqn", "peg_in_hole", str(_grid(tmp_path)), str(out), progress=False)
+    assert again["trials"] == body["trials"]
+    assert {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")} == results
+
+
+@pytest.mark.slow
+def test_ray_tune_backend_gives_the_local_results(tmp_path: Path) -> None:
+    pytest.importorskip("ray.tune")
+    grid = str(_grid(tmp_path))
+    local = tune_grid("dqn", "peg_in_hole", grid, str(tmp_path / "local"), progress=False)
+    ray = tune_grid(
+        "dqn", "peg_in_hole", grid, str(tmp_path / "ray"), backend="ray", workers=2,
+        progress=False,
+    )  # fmt: skip
+
+    def outcome(body: dict[str, object]) -> list[tuple[object, object, object]]:
+        return [(t["eval_key"], t["success_rate"], t["mean_time_s"]) for t in body["trials"]]  # type: ignore[attr-defined, index]
+
+    assert outcome(ray) == outcome(local)
+    assert ray["best"] == local["best"]
