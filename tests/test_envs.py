@@ -165,6 +165,22 @@ def test_bad_settings_raise_clear_errors() -> None:
         TaskSettings(disturbance="hurricane")
     with pytest.raises(ValueError, match="render_mode"):
         OptionEnv("grasp_place", render_mode="human3d")
+    with pytest.raises(TaskError, match="wind_m_s must satisfy"):
+        TaskSettings(wind_m_s=(7.0, 5.0))
+    with pytest.raises(TaskError, match="needs a level with wind"):
+        TaskSettings(disturbance="none", wind_m_s=(5.0, 7.0))
+    with pytest.raises(TaskError, match=r"keys \['gusts'\] are not known"):
+        OptionEnv("grasp_place", disturbance={"level": "default", "gusts": 3})
+
+
+def test_wind_levels_replace_the_levels_range() -> None:
+    env = FlatEnv("grasp_place", disturbance={"level": "default", "wind_m_s": [5, 7]})
+    try:
+        wind = env.task.cell.disturbance.wind
+        assert wind is not None and wind.speed_range_m_s == (5.0, 7.0)
+        assert env.task.cell.disturbance.obstacle is not None  # the rest of the level stays
+    finally:
+        env.close()
 
 
 def test_inadmissible_option_costs_a_tick_and_is_penalised(option_env: OptionEnv) -> None:

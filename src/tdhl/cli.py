@@ -98,6 +98,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         object_set=args.object_set,
         disturbance=args.disturbance,
         lighting=args.lighting,
+        wind_m_s=None if args.wind_m_s is None else tuple(args.wind_m_s),
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
     )
@@ -300,6 +301,14 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
     ev.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
     ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
+    ev.add_argument(
+        "--wind-m-s",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        default=None,
+        help="mean wind speed range (m/s) instead of the level's, e.g. 5 7",
+    )
     ev.add_argument(
         "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
     )

@@ -41,7 +41,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         task: str,
         object_set: str | None = None,
         objects: str | None = None,
-        disturbance: str = "default",
+        disturbance: str | dict[str, Any] = "default",
         noise_snr_db: float | str | None = "auto",
         modalities: tuple[str, ...] | list[str] | None = None,
         lighting: str | float = "normal",
@@ -49,14 +49,21 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         render_mode: str | None = None,
         raw_pressure: bool = False,
         slip_loop: bool = True,
+        wind_m_s: tuple[float, float] | list[float] | None = None,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"render_mode {render_mode!r} is not supported; use one of "
                 f"{self.metadata['render_modes']} (or None)"
             )
-        if isinstance(disturbance, dict):
-            raise TaskError("disturbance dicts are not supported yet; use none|default|stress")
+        if isinstance(disturbance, dict):  # {"level": ..., "wind_m_s": [lo, hi]}
+            unknown = sorted(set(disturbance) - {"level", "wind_m_s"})
+            if unknown:
+                raise TaskError(
+                    f"disturbance dict keys {unknown} are not known; use level, wind_m_s"
+                )
+            wind_m_s = disturbance.get("wind_m_s", wind_m_s)
+            disturbance = str(disturbance.get("level", "default"))
         kwargs: dict[str, Any] = {}
         if modalities is not None:
             kwargs["modalities"] = tuple(modalities)
@@ -68,6 +75,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             lighting=lighting,
             timeout_s=timeout_s,
             slip_loop=bool(slip_loop),
+            wind_m_s=None if wind_m_s is None else tuple(wind_m_s),  # type: ignore[arg-type]
             **kwargs,
         )
         self.task: Task = make_task(task, settings)

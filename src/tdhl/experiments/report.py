@@ -290,6 +290,11 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             tables["unseen.csv"] = _csv_text(header, rows)
             md += ["## Generalisation: unseen objects (GraspPlace)", "", _markdown(header, rows)]
             md += [""]
+        header, rows = _table(grouped, "grasp_place", "wind", "", main_rows)
+        if rows:
+            tables["wind.csv"] = _csv_text(header, rows)
+            md += ["## Generalisation: wind 5–7 m/s, beyond training's 0–5 (GraspPlace)", ""]
+            md += [_markdown(header, rows), ""]
     curves = _curves(body, root)
     conv_rows = []
     for (task, row), runs in sorted(curves.items()):

@@ -91,6 +91,9 @@ class Preset:
     """evaluation episodes per ablation cell (the paper: 50)."""
     stress_trials: int
     unseen_trials: int
+    wind_trials: int = 0
+    """GraspPlace episodes per main row with wind beyond training
+    (:data:`WIND_GENERALISATION_M_S`)."""
     timeout_s: float = 30.0
     """episode time limit; shorter only in the plumbing check."""
     option_overrides: tuple[tuple[str, Any], ...] = ()
@@ -114,6 +117,10 @@ class Preset:
         return [r for r in rows if r.name in self.rows]
 
 
+WIND_GENERALISATION_M_S = (5.0, 7.0)
+"""Mean wind range of the wind generalisation scenario: above the default level's 0–5 m/s the
+policies trained in, below the stress test's 7–10 m/s."""
+
 SMALL_BATCH = (("batch_size", 32), ("epochs", 8), ("minibatches", 2))
 
 PRESETS: dict[str, Preset] = {
@@ -127,6 +134,7 @@ PRESETS: dict[str, Preset] = {
         ablation_trials=1,
         stress_trials=1,
         unseen_trials=1,
+        wind_trials=1,
         timeout_s=6.0,
         option_overrides=(("round_episodes", 2), ("batch_size", 4), ("feature_episodes", 1)),
         flat_overrides=(("learning_starts", 50), ("n_steps", 64), ("batch_size", 16)),
@@ -142,6 +150,7 @@ PRESETS: dict[str, Preset] = {
         ablation_trials=20,
         stress_trials=10,
         unseen_trials=10,
+        wind_trials=10,
         option_overrides=SMALL_BATCH,
         description="every row retrained at small budgets (40k ticks hierarchical, 20k flat) and "
         "evaluated on 10-20 trials per cell: about an hour on 2 cores, so far from converged",
@@ -171,6 +180,7 @@ PRESETS: dict[str, Preset] = {
         ablation_trials=10,
         stress_trials=5,
         unseen_trials=5,
+        wind_trials=5,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
         "every task, 5-10 trials per cell, and the full report: minutes, no training",
@@ -185,6 +195,7 @@ PRESETS: dict[str, Preset] = {
         ablation_trials=50,
         stress_trials=100,
         unseen_trials=100,
+        wind_trials=100,
         option_overrides=(("feature_episodes", 5000),),
         description="the paper's protocol: 3 seeds, 5000 feature-weight episodes; many machines",
     ),
@@ -219,7 +230,7 @@ class EvalCell:
     seed: int
     """the training seed of the policy (the trials use eval seed 0 in every cell)."""
     scenario: str
-    """``default`` | ``stress`` | ``unseen``."""
+    """``default`` | ``stress`` | ``unseen`` | ``wind``."""
     trials: int
     group: str
     timeout_s: float
@@ -292,6 +303,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                     scenarios.append(("stress", preset.stress_trials))
                     if task == "grasp_place":
                         scenarios.append(("unseen", preset.unseen_trials))
+                        scenarios.append(("wind", preset.wind_trials))
                 for scenario, trials in scenarios:
                     if trials < 1:
                         continue
@@ -394,6 +406,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         "default": {"disturbance": "default"},
         "stress": {"disturbance": "stress"},
         "unseen": {"disturbance": "default", "object_set": "unseen"},
+        "wind": {"disturbance": "default", "wind_m_s": WIND_GENERALISATION_M_S},
     }[cell.scenario]
     summary = evaluate(
         EvalConfig(

@@ -21,6 +21,7 @@ labelled oracle baseline and for tests — never through the observation.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
@@ -100,6 +101,9 @@ class TaskSettings:
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
+    wind_m_s: tuple[float, float] | None = None
+    """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
+    scenario: e.g. 5–7 m/s, beyond the default level's 0–5); None: the level's."""
 
     def __post_init__(self) -> None:
         if isinstance(self.modalities, (list, str)):
@@ -119,6 +123,18 @@ class TaskSettings:
             )
         if isinstance(self.noise_snr_db, (int, float)) and not math.isfinite(self.noise_snr_db):
             raise TaskError(f"TaskSettings.noise_snr_db must be finite, got {self.noise_snr_db}")
+        if self.wind_m_s is not None:
+            try:
+                lo, hi = (float(v) for v in self.wind_m_s)
+            except (TypeError, ValueError):
+                raise TaskError(
+                    f"TaskSettings.wind_m_s must be a pair (lo, hi) in m/s, got {self.wind_m_s!r}"
+                ) from None
+            if not (0.0 <= lo <= hi and math.isfinite(hi)):
+                raise TaskError(f"TaskSettings.wind_m_s must satisfy 0 <= lo <= hi, got {(lo, hi)}")
+            if DisturbanceConfig.level(self.disturbance).wind is None:
+                raise TaskError("TaskSettings.wind_m_s needs a level with wind (default or stress)")
+            object.__setattr__(self, "wind_m_s", (lo, hi))
         self.lighting_factor()  # validates
         if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
             raise TaskError(f"TaskSettings.timeout_s must be positive, got {self.timeout_s}")
@@ -280,6 +296,9 @@ class TaskCell:
         self.slip_loop_on = False
         self.slip_response = SlipResponse(self.slip_loop.config.threshold_n, self.dt_s)
         self.disturbance = DisturbanceConfig.level(settings.disturbance)
+        if settings.wind_m_s is not None and self.disturbance.wind is not None:
+            wind = dataclasses.replace(self.disturbance.wind, speed_range_m_s=settings.wind_m_s)
+            self.disturbance = dataclasses.replace(self.disturbance, wind=wind)
         rng = np.random.default_rng(0)  # replaced per episode
         self.wind = Wind(self.world, rng, self.disturbance.wind) if self.disturbance.wind else None
         self.obstacle = (
