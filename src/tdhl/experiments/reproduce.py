@@ -122,6 +122,11 @@ WIND_GENERALISATION_M_S = (5.0, 7.0)
 policies trained in, below the stress test's 7–10 m/s."""
 
 SMALL_BATCH = (("batch_size", 32), ("epochs", 8), ("minibatches", 2))
+QUICK_BATCH = (
+    ("batch_size", 16), ("epochs", 8), ("minibatches", 2), ("round_episodes", 8),
+    ("feature_episodes", 8),
+)  # fmt: skip
+"""A 60k-tick budget is ~45 episodes: small rounds and batches, so that it holds updates."""
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
@@ -144,16 +149,16 @@ PRESETS: dict[str, Preset] = {
         "quick",
         tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
         seeds=(0,),
-        option_steps=40_000,
+        option_steps=60_000,
         flat_steps=20_000,
-        trials=20,
-        ablation_trials=20,
-        stress_trials=10,
-        unseen_trials=10,
-        wind_trials=10,
-        option_overrides=SMALL_BATCH,
-        description="every row retrained at small budgets (40k ticks hierarchical, 20k flat) and "
-        "evaluated on 10-20 trials per cell: about an hour on 2 cores, so far from converged",
+        trials=10,
+        ablation_trials=10,
+        stress_trials=5,
+        unseen_trials=5,
+        wind_trials=5,
+        option_overrides=QUICK_BATCH,
+        description="every row retrained at small budgets (60k ticks hierarchical, 20k flat) and "
+        "evaluated on 5-10 trials per cell: about an hour on 2 cores, far from converged",
     ),
     "ablation": Preset(
         "ablation",
@@ -285,6 +290,8 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                 elif row.trained:
                     flat = row.algo in FLAT
                     extra = preset.flat_overrides if flat else preset.option_overrides
+                    if row.algo == "hlrl":  # Traditional HL-RL has no feature-weight phase
+                        extra = tuple(kv for kv in extra if kv[0] != "feature_episodes")
                     cell = TrainCell(
                         row.name,
                         row.algo,
