@@ -30,7 +30,7 @@ def test_plan_has_every_row_per_task_and_stable_unique_keys() -> None:
     ]
     trained = {c.key for c in cells.train}
     assert all(c.train_key in trained for c in cells.evals if c.train_key is not None)
-    assert {c.scenario for c in cells.evals} == {"default", "stress", "unseen", "wind"}
+    assert {c.scenario for c in cells.evals} == {"default", "stress", "unseen", "wind", "slope"}
     hlrl = [dict(c.overrides) for c in cells.train if c.algo == "hlrl"]
     assert hlrl and all("feature_episodes" not in o for o in hlrl)  # HL-RL: no feature phase
     sota = {c.row for c in cells.evals if c.group == "sota"}

@@ -99,6 +99,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         disturbance=args.disturbance,
         lighting=args.lighting,
         wind_m_s=None if args.wind_m_s is None else tuple(args.wind_m_s),
+        surface=args.surface,
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
     )
@@ -301,6 +302,12 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
     ev.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
     ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
+    ev.add_argument(
+        "--surface",
+        default="flat",
+        choices=("flat", "slope"),
+        help="GraspPlace: objects on the table or on a 5-15 degree slope",
+    )
     ev.add_argument(
         "--wind-m-s",
         type=float,

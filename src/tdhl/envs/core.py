@@ -50,6 +50,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         raw_pressure: bool = False,
         slip_loop: bool = True,
         wind_m_s: tuple[float, float] | list[float] | None = None,
+        surface: str = "flat",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -76,6 +77,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             timeout_s=timeout_s,
             slip_loop=bool(slip_loop),
             wind_m_s=None if wind_m_s is None else tuple(wind_m_s),  # type: ignore[arg-type]
+            surface=surface,
             **kwargs,
         )
         self.task: Task = make_task(task, settings)

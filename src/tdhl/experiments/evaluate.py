@@ -53,6 +53,8 @@ class EvalConfig:
     """Episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
     wind_m_s: tuple[float, float] | None = None
     """Mean wind speed range (m/s) replacing the level's (generalisation over wind levels)."""
+    surface: str = "flat"
+    """GraspPlace support: ``flat`` or ``slope`` (5–15°, generalisation)."""
     adaptive: bool = True
     """False: the options run without the eq.-7 slip loop and a TDHL-RL agent without its slip
     re-planning rule (the adaptive mechanism switched off at test time)."""
@@ -85,6 +87,7 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
         noise_snr_db=config.noise_snr_db,
         timeout_s=config.timeout_s,
         wind_m_s=config.wind_m_s,
+        surface=config.surface,
     )
     records = []
     try:

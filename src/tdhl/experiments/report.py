@@ -290,11 +290,14 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             tables["unseen.csv"] = _csv_text(header, rows)
             md += ["## Generalisation: unseen objects (GraspPlace)", "", _markdown(header, rows)]
             md += [""]
-        header, rows = _table(grouped, "grasp_place", "wind", "", main_rows)
-        if rows:
-            tables["wind.csv"] = _csv_text(header, rows)
-            md += ["## Generalisation: wind 5–7 m/s, beyond training's 0–5 (GraspPlace)", ""]
-            md += [_markdown(header, rows), ""]
+        for scenario, title in (
+            ("wind", "wind 5–7 m/s, beyond training's 0–5"),
+            ("slope", "objects on a 5–15° slope, never seen in training"),
+        ):
+            header, rows = _table(grouped, "grasp_place", scenario, "", main_rows)
+            if rows:
+                tables[f"{scenario}.csv"] = _csv_text(header, rows)
+                md += [f"## Generalisation: {title} (GraspPlace)", "", _markdown(header, rows), ""]
     curves = _curves(body, root)
     conv_rows = []
     for (task, row), runs in sorted(curves.items()):

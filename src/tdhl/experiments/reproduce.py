@@ -94,6 +94,8 @@ class Preset:
     wind_trials: int = 0
     """GraspPlace episodes per main row with wind beyond training
     (:data:`WIND_GENERALISATION_M_S`)."""
+    slope_trials: int = 0
+    """GraspPlace episodes per main row with the object on a 5–15° slope (never trained on)."""
     timeout_s: float = 30.0
     """episode time limit; shorter only in the plumbing check."""
     option_overrides: tuple[tuple[str, Any], ...] = ()
@@ -140,6 +142,7 @@ PRESETS: dict[str, Preset] = {
         stress_trials=1,
         unseen_trials=1,
         wind_trials=1,
+        slope_trials=1,
         timeout_s=6.0,
         option_overrides=(("round_episodes", 2), ("batch_size", 4), ("feature_episodes", 1)),
         flat_overrides=(("learning_starts", 50), ("n_steps", 64), ("batch_size", 16)),
@@ -156,6 +159,7 @@ PRESETS: dict[str, Preset] = {
         stress_trials=5,
         unseen_trials=5,
         wind_trials=5,
+        slope_trials=5,
         option_overrides=QUICK_BATCH,
         description="every row retrained at small budgets (60k ticks hierarchical, 20k flat) and "
         "evaluated on 5-10 trials per cell: about an hour on 2 cores, far from converged",
@@ -186,6 +190,7 @@ PRESETS: dict[str, Preset] = {
         stress_trials=5,
         unseen_trials=5,
         wind_trials=5,
+        slope_trials=5,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
         "every task, 5-10 trials per cell, and the full report: minutes, no training",
@@ -201,6 +206,7 @@ PRESETS: dict[str, Preset] = {
         stress_trials=100,
         unseen_trials=100,
         wind_trials=100,
+        slope_trials=100,
         option_overrides=(("feature_episodes", 5000),),
         description="the paper's protocol: 3 seeds, 5000 feature-weight episodes; many machines",
     ),
@@ -235,7 +241,7 @@ class EvalCell:
     seed: int
     """the training seed of the policy (the trials use eval seed 0 in every cell)."""
     scenario: str
-    """``default`` | ``stress`` | ``unseen`` | ``wind``."""
+    """``default`` | ``stress`` | ``unseen`` | ``wind`` | ``slope``."""
     trials: int
     group: str
     timeout_s: float
@@ -311,6 +317,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                     if task == "grasp_place":
                         scenarios.append(("unseen", preset.unseen_trials))
                         scenarios.append(("wind", preset.wind_trials))
+                        scenarios.append(("slope", preset.slope_trials))
                 for scenario, trials in scenarios:
                     if trials < 1:
                         continue
@@ -414,6 +421,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         "stress": {"disturbance": "stress"},
         "unseen": {"disturbance": "default", "object_set": "unseen"},
         "wind": {"disturbance": "default", "wind_m_s": WIND_GENERALISATION_M_S},
+        "slope": {"disturbance": "default", "surface": "slope"},
     }[cell.scenario]
     summary = evaluate(
         EvalConfig(

@@ -262,17 +262,40 @@ class BodyBuilder:
         lo, hi = object_extents(spec, q_rest)
         pos = (xy[0], xy[1], surface_z_m - float(lo[2]) + gap_m)
         quat = _quat_mul(_yaw_quat(yaw_rad), q_rest)
-        obj = self.spawn(spec, pos, quat, name=name)
-        rot_rest = quat_matrix(q_rest)
-        shift = rot_rest @ np.asarray(spec.parts[0].offset, dtype=float)
-        return SpawnedObject(
-            name=obj.name,
-            body_id=obj.body_id,
-            spec=spec,
-            box_lo_m=lo - shift,
-            box_hi_m=hi - shift,
-            rest_quat=q_rest,
-        )
+        return _spawned(self.spawn(spec, pos, quat, name=name), spec, q_rest, lo, hi)
+
+    def spawn_on_plane(
+        self,
+        spec: ObjectSpec,
+        point_xyz: Array,
+        plane_quat: tuple[float, float, float, float],
+        yaw_rad: float,
+        name: str | None = None,
+        gap_m: float = 0.0005,
+    ) -> SpawnedObject:
+        """Spawn ``spec`` in its rest orientation, yawed about the plane's normal, with its
+        lowest point on the plane through ``point_xyz`` whose orientation is ``plane_quat``
+        (a slope's top face); ``box_lo_m``/``box_hi_m`` stay those of the untilted rest pose."""
+        q_rest = rest_orientation(spec)
+        lo, hi = object_extents(spec, q_rest)
+        normal = quat_matrix(plane_quat)[:, 2]
+        pos = np.asarray(point_xyz, dtype=float) + normal * (gap_m - float(lo[2]))
+        quat = _quat_mul(plane_quat, _quat_mul(_yaw_quat(yaw_rad), q_rest))
+        obj = self.spawn(spec, (float(pos[0]), float(pos[1]), float(pos[2])), quat, name=name)
+        return _spawned(obj, spec, q_rest, lo, hi)
+
+
+def _spawned(obj: SpawnedObject, spec: ObjectSpec, q_rest: tuple[float, float, float, float],
+             lo: Array, hi: Array) -> SpawnedObject:  # fmt: skip
+    shift = quat_matrix(q_rest) @ np.asarray(spec.parts[0].offset, dtype=float)
+    return SpawnedObject(
+        name=obj.name,
+        body_id=obj.body_id,
+        spec=spec,
+        box_lo_m=lo - shift,
+        box_hi_m=hi - shift,
+        rest_quat=q_rest,
+    )
 
 
 def _yaw_quat(yaw_rad: float) -> tuple[float, float, float, float]:

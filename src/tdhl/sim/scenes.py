@@ -6,6 +6,7 @@ workspace in front of the robot is x ∈ [0.3, 0.75] m, y ∈ [−0.35, 0.35] m.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -66,6 +67,31 @@ class Slope:
     downhill_xy: Array  # unit vector of steepest descent in the xy-plane
 
 
+SLOPE_THICKNESS_M = 0.02
+
+
+def _slope_pose(
+    world: World, angle_deg: float, centre_xy: tuple[float, float], yaw_rad: float, size_m: float
+) -> tuple[Array, tuple[float, float, float, float], Slope]:
+    """(plate centre, plate orientation, the slope it makes) for a plate whose lowest top-face
+    edge stands just above the table."""
+    if not 0.0 <= angle_deg <= 30.0:
+        raise ValueError(f"slope angle must be within [0, 30] degrees, got {angle_deg}")
+    ang = math.radians(angle_deg)
+    c = world.client
+    quat = c.getQuaternionFromEuler((0.0, ang, yaw_rad))
+    rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
+    normal = rot[:, 2]
+    half = size_m / 2
+    rise = half * math.sin(ang) + SLOPE_THICKNESS_M / 2 * math.cos(ang)
+    centre = np.array([centre_xy[0], centre_xy[1], TABLE_TOP_Z_M + rise + 0.005])
+    top_centre = centre + normal * SLOPE_THICKNESS_M / 2
+    downhill = -np.array([normal[0], normal[1]])
+    norm = float(np.linalg.norm(downhill))
+    downhill = downhill / norm if norm > 0 else np.array([1.0, 0.0])
+    return centre, quat, Slope(-1, ang, top_centre, normal, downhill)
+
+
 def build_slope(
     world: World,
     angle_deg: float,
@@ -75,26 +101,33 @@ def build_slope(
     name: str = "slope",
 ) -> Slope:
     """A ``size_m`` square plate tilted by ``angle_deg`` (5–15° in the tasks) about its y axis."""
-    if not 0.0 <= angle_deg <= 30.0:
-        raise ValueError(f"slope angle must be within [0, 30] degrees, got {angle_deg}")
-    ang = math.radians(angle_deg)
-    c = world.client
-    quat = c.getQuaternionFromEuler((0.0, ang, yaw_rad))
-    thickness = 0.02
-    rot = np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
-    normal = rot[:, 2]
-    # Lift the plate so its lowest top-face edge is at table height + a little support.
+    centre, quat, slope = _slope_pose(world, angle_deg, centre_xy, yaw_rad, size_m)
     half = size_m / 2
-    rise = half * math.sin(ang) + thickness / 2 * math.cos(ang)
-    centre = np.array([centre_xy[0], centre_xy[1], TABLE_TOP_Z_M + rise + 0.005])
     body = _static_box(
-        world, name, (half, half, thickness / 2), tuple(centre), quat, rgba=(0.6, 0.6, 0.5, 1.0)
-    )
-    top_centre = centre + normal * thickness / 2
-    downhill = -np.array([normal[0], normal[1]])
-    norm = float(np.linalg.norm(downhill))
-    downhill = downhill / norm if norm > 0 else np.array([1.0, 0.0])
-    return Slope(body, ang, top_centre, normal, downhill)
+        world, name, (half, half, SLOPE_THICKNESS_M / 2), tuple(centre), quat,
+        rgba=(0.6, 0.6, 0.5, 1.0),
+    )  # fmt: skip
+    return dataclasses.replace(slope, body_id=body)
+
+
+def move_slope(
+    world: World,
+    body_id: int,
+    angle_deg: float,
+    centre_xy: tuple[float, float],
+    yaw_rad: float,
+    size_m: float,
+) -> Slope:
+    """Re-pose a plate made by :func:`build_slope` (same ``size_m``) without a new body, so a
+    per-episode slope leaks no collision shape."""
+    centre, quat, slope = _slope_pose(world, angle_deg, centre_xy, yaw_rad, size_m)
+    world.client.resetBasePositionAndOrientation(body_id, centre.tolist(), quat)
+    return dataclasses.replace(slope, body_id=body_id)
+
+
+def park_slope(world: World, body_id: int) -> None:
+    """Put a plate out of the way, under the table."""
+    world.client.resetBasePositionAndOrientation(body_id, (0.3, 0.0, -1.0), (0, 0, 0, 1))
 
 
 @dataclass(frozen=True)

@@ -70,6 +70,10 @@ WORKSPACE_HI_M = (0.80, 0.45, 0.50)
 """Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
 
 
+SURFACES = ("flat", "slope")
+"""Supports GraspPlace can draw (:attr:`TaskSettings.surface`)."""
+
+
 class TaskError(ValueError):
     """Bad task input (unknown option, object set, task or setting)."""
 
@@ -101,6 +105,9 @@ class TaskSettings:
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
+    surface: str = "flat"
+    """GraspPlace's support: ``flat`` (the table) or ``slope`` (an inclined plate of 5–15° under
+    the object, wherever it rests stably there; a generalisation scenario)."""
     wind_m_s: tuple[float, float] | None = None
     """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
     scenario: e.g. 5–7 m/s, beyond the default level's 0–5); None: the level's."""
@@ -123,6 +130,8 @@ class TaskSettings:
             )
         if isinstance(self.noise_snr_db, (int, float)) and not math.isfinite(self.noise_snr_db):
             raise TaskError(f"TaskSettings.noise_snr_db must be finite, got {self.noise_snr_db}")
+        if self.surface not in SURFACES:
+            raise TaskError(f"TaskSettings.surface must be one of {SURFACES}, got {self.surface!r}")
         if self.wind_m_s is not None:
             try:
                 lo, hi = (float(v) for v in self.wind_m_s)

@@ -31,7 +31,15 @@ from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
 from tdhl.sim.estimate import PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
-from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table, build_target_zone, move_target_zone
+from tdhl.sim.scenes import (
+    TABLE_TOP_Z_M,
+    build_slope,
+    build_table,
+    build_target_zone,
+    move_slope,
+    move_target_zone,
+    park_slope,
+)
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M, PALM_TO_TCP_M
 from tdhl.sim.world import World
 from tdhl.tasks.base import (
@@ -409,6 +417,13 @@ class GraspPlaceTask(Task):
     DROP_HEIGHT_M = 0.02
     DROP_TICKS = 10
     LIFT_CLEARANCE_M = 0.05
+    SLOPE_SIZE_M = 0.12
+    """Side of the inclined plate (m): the object's footprint with margin, so the target
+    (15–30 cm away) is always on the flat table."""
+    SLOPE_RANGE_DEG = (5.0, 15.0)
+    SLOPE_REST_M = 0.01
+    """An object that moves more than this while settling on the slope does not rest stably
+    there; the episode falls back to the flat table (DESIGN §5: "only where it rests stably")."""
 
     def __init__(
         self, settings: TaskSettings | None = None, config: GraspPlaceConfig | None = None
@@ -418,8 +433,15 @@ class GraspPlaceTask(Task):
         self._cell = TaskCell(self.settings, self.default_object_set)
         self.builder = BodyBuilder(self._cell.world)
         self.target = build_target_zone(self._cell.world, (0.5, 0.15))
+        self._slope_body: int | None = None
+        if self.settings.surface == "slope":  # one plate, re-posed per episode
+            slope = build_slope(self._cell.world, 10.0, size_m=self.SLOPE_SIZE_M)
+            self._slope_body = slope.body_id
+            park_slope(self._cell.world, slope.body_id)
         self._cell.snapshot()
         self._cell.listeners.append(self._on_tick)
+        self.surface_angle_deg = 0.0
+        self._support_z_m = TABLE_TOP_Z_M
         self.metrics = MetricsRecorder(dt_s=self._cell.dt_s)
         self._obj: SpawnedObject | None = None
         self._phase = "pick"
@@ -454,9 +476,7 @@ class GraspPlaceTask(Task):
             -cfg.pick_half_size_m, cfg.pick_half_size_m, 2
         )
         yaw = float(rng.uniform(-math.pi, math.pi))
-        obj = self.builder.spawn_resting(
-            self.spec, (float(xy[0]), float(xy[1])), yaw, TABLE_TOP_Z_M, name="object"
-        )
+        obj = self._spawn(seed, (float(xy[0]), float(xy[1])), yaw)
         self._obj = obj
         cell.suite.attach(obj.body_id, self.spec)
         dist_m = float(rng.uniform(*cfg.target_distance_m))
@@ -539,6 +559,35 @@ class GraspPlaceTask(Task):
     def episode_info(self) -> dict[str, Any]:
         return dict(self._info)
 
+    def _spawn(self, seed: int, xy: tuple[float, float], yaw: float) -> SpawnedObject:
+        """The episode's object, resting on the table or (surface="slope") on the inclined
+        plate — if it rests stably there; else on the table (``surface_angle_deg`` 0)."""
+        world = self._cell.world
+        self.surface_angle_deg = 0.0
+        self._support_z_m = TABLE_TOP_Z_M
+        if self._slope_body is not None:
+            srng = np.random.default_rng([seed, 5])  # its own stream: the others stay as flat
+            angle = float(srng.uniform(*self.SLOPE_RANGE_DEG))
+            slope = move_slope(
+                world, self._slope_body, angle, xy, float(srng.uniform(-math.pi, math.pi)),
+                self.SLOPE_SIZE_M,
+            )  # fmt: skip
+            plane_quat = world.client.getBasePositionAndOrientation(self._slope_body)[1]
+            obj = self.builder.spawn_on_plane(
+                self.spec, slope.centre_xyz, plane_quat, yaw, name="object"
+            )
+            start = np.asarray(world.client.getBasePositionAndOrientation(obj.body_id)[0])
+            world.step(self.config.settle_steps)
+            end = np.asarray(world.client.getBasePositionAndOrientation(obj.body_id)[0])
+            if float(np.linalg.norm(end - start)) <= self.SLOPE_REST_M:
+                self.surface_angle_deg = angle
+                self._obj = obj
+                self._support_z_m = self._bottom_z_m()
+                return obj
+            world.remove_body(obj.name)  # it slid or rolled: this object gets the table
+            park_slope(world, self._slope_body)
+        return self.builder.spawn_resting(self.spec, xy, yaw, TABLE_TOP_Z_M, name="object")
+
     # -- per tick bookkeeping (ground truth) ---------------------------------------------------
     def _bottom_z_m(self) -> float:
         assert self._obj is not None
@@ -557,7 +606,7 @@ class GraspPlaceTask(Task):
         force = frame.truth.normal_force_n
         touching = bool(np.all(force > 0.05))
         bottom = self._bottom_z_m()
-        if bottom > TABLE_TOP_Z_M + self.LIFT_CLEARANCE_M and touching:
+        if bottom > self._support_z_m + self.LIFT_CLEARANCE_M and touching:
             self._lifted = True
         holding = cell.robot.gripper_closing
         # Dropped: lifted, the gripper still closed on it, yet no pad has touched it for a while
@@ -566,7 +615,7 @@ class GraspPlaceTask(Task):
         if (
             self._lifted
             and self._untouched_ticks >= self.DROP_TICKS
-            and bottom < TABLE_TOP_Z_M + self.DROP_HEIGHT_M
+            and bottom < self._support_z_m + self.DROP_HEIGHT_M
         ):
             self._dropped = True
         transporting = self._phase == "held" and touching
@@ -601,7 +650,9 @@ class GraspPlaceTask(Task):
         centre = est.position_m
         half_h = float(est.extents_m[2]) / 2
         top_z = float(centre[2]) + half_h
-        low = TABLE_TOP_Z_M + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M
+        # The lower pad must clear the support; on a slope it sits lower across the grip.
+        tilt = math.tan(math.radians(self.surface_angle_deg)) * (width + PAD_SIZE_M) / 2
+        low = self._support_z_m + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M + tilt
         palm = top_z - (PALM_TO_TCP_M - self.PALM_CLEARANCE_M)
         if style == "pinch":
             z = top_z - PAD_SIZE_M / 2 - 0.003
@@ -746,6 +797,7 @@ class GraspPlaceTask(Task):
             fragile=self.condition.fragile,
             options_run=self._options_run,
             control_ticks=self.metrics_ticks(),
+            surface_angle_deg=self.surface_angle_deg,
         )
         return info
 
