@@ -130,8 +130,8 @@ def test_local_and_ray_backends_agree_on_a_small_grid(tmp_path: Path) -> None:
         )
 
     assert outcome(bodies["local"]) == outcome(bodies["ray"])
-    # TDHL-RL: default + stress; scripted: default.
-    assert len(bodies["ray"]["eval"]) == 3
+    # TDHL-RL and scripted (the calibration ceiling): default + stress each.
+    assert len(bodies["ray"]["eval"]) == 4
 
 
 @pytest.mark.slow

@@ -312,7 +312,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                 scenarios = [("default", preset.trials)]
                 if row.group == "ablation":
                     scenarios = [("default", preset.ablation_trials)]
-                elif row.group == "main":
+                elif row.group in ("main", "calibration"):  # the ceiling beside each row
                     scenarios.append(("stress", preset.stress_trials))
                     if task == "grasp_place":
                         scenarios.append(("unseen", preset.unseen_trials))
