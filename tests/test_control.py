@@ -7,7 +7,11 @@ import math
 import numpy as np
 import pytest
 
-from tdhl.control.compensation import PIVelocityCompensator, slip_force_adjustment
+from tdhl.control.compensation import (
+    LearnedResidual,
+    PIVelocityCompensator,
+    slip_force_adjustment,
+)
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController, LaelConfig
 from tdhl.control.trajectory import CartesianSegment, TrapezoidProfile
@@ -126,3 +130,31 @@ def test_lael_kinematics_matches_its_numpy_definition() -> None:
         np.testing.assert_allclose(qd_ff, expected, rtol=1e-6, atol=1e-9)
         assert ik_err == pytest.approx(ref.position_error_m, abs=1e-12)
         assert tracking == pytest.approx(np.linalg.norm(target[:3, 3] - fk_tcp(q)[:3, 3]))
+
+
+def test_learned_residual_is_a_clipped_nlms_step() -> None:
+    res = LearnedResidual(rate=10.0, limit=0.05)
+    q = np.array([0.1, -0.5, 1.0, 0.0, 0.3, -0.2])
+    assert np.all(res.output(q) == 0.0)
+    err = np.array([1e-3, 0, 0, 0, 0, 0])
+    res.update(q, err, 0.01)
+    phi = LearnedResidual.features(q)
+    np.testing.assert_allclose(res.weights[0], 10.0 * 0.01 * 1e-3 * phi / (phi @ phi))
+    assert res.output(q)[0] > 0 and np.all(res.output(q)[1:] == 0)
+    for _ in range(10_000):
+        res.update(q, np.ones(6), 0.01)
+    assert np.max(np.abs(res.weights)) <= 0.05
+    res.reset()
+    assert np.all(res.weights == 0)
+    with pytest.raises(ValueError, match="rate and limit"):
+        LearnedResidual(rate=-1.0)
+
+
+def test_learned_residual_removes_a_biased_servos_error() -> None:
+    from tdhl.experiments.agent_bench import lael_residual_effect
+
+    effect = lael_residual_effect()
+    off = effect["lael_biased_servo_error_residual_off_mm"]
+    on = effect["lael_biased_servo_error_residual_on_mm"]
+    assert off > 1.0  # the bias is a real, uncompensated error
+    assert on < off / 3

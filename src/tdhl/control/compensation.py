@@ -50,6 +50,55 @@ class PIVelocityCompensator:
         return out
 
 
+@dataclass
+class LearnedResidual:
+    """Φ*, the learnable residual of the LAEL (Algorithm 1 line 21): a joint-velocity correction
+    r(θ) = W·φ(θ), φ(θ) = [1, sin θ, cos θ], fitted online from the joint position error the
+    LAEL leaves (θ_des − θ) by a normalised-LMS step every tick:
+
+        W ← W + rate·dt · (θ_des − θ) φᵀ / ‖φ‖²
+
+    It is an integral action that depends on the configuration: an error that belongs to a pose
+    (an unmodelled payload's gravity, a biased servo) is learned once and anticipated wherever
+    the arm goes, where the PI term integrates it afresh after every change. ``W`` is cleared
+    with the controller, i.e. at every episode, so episodes stay independent.
+    """
+
+    rate: float = 20.0
+    """learning rate (1/s)."""
+    limit: float = 0.5
+    """bound on each weight (rad/s), so a blocked joint does not wind the residual up."""
+    n: int = 6
+    """number of joints."""
+    weights: Array = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.rate < 0 or self.limit < 0:
+            raise ValueError(
+                f"LearnedResidual rate and limit must be >= 0, got {self.rate}, {self.limit}"
+            )
+        self.weights = np.zeros((self.n, 2 * self.n + 1))
+
+    def reset(self) -> None:
+        self.weights[:] = 0.0
+
+    @staticmethod
+    def features(q: Array) -> Array:
+        q = np.asarray(q, dtype=float)
+        return np.concatenate([[1.0], np.sin(q), np.cos(q)])
+
+    def output(self, q: Array) -> Array:
+        """r(θ) (rad/s per joint)."""
+        out: Array = self.weights @ self.features(q)
+        return out
+
+    def update(self, q: Array, position_error_rad: Array, dt_s: float) -> None:
+        phi = self.features(q)
+        step = self.rate * dt_s / float(phi @ phi)
+        self.weights += step * np.outer(np.asarray(position_error_rad, dtype=float), phi)
+        np.clip(self.weights, -self.limit, self.limit, out=self.weights)
+
+
 def slip_force_adjustment(slip_degree_n: float, tau_n: float = 0.2, beta: float = 0.1) -> float:
     """ΔF_g = β·sgn(δ−τ)·|δ−τ|² (eq. 7), in N; positive when slip exceeds the threshold."""
     if not math.isfinite(slip_degree_n):

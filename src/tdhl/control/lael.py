@@ -1,4 +1,5 @@
-"""The low-level action execution layer (LAEL): Φ(h) = f_kin(h) + ε_dyn (eq. 1).
+"""The low-level action execution layer (LAEL): Φ(h) = f_kin(h) + ε_dyn (eq. 1), optionally
++ the learnable residual Φ* (Algorithm 1 line 21, ``LaelConfig.residual``).
 
 At every control tick (100 Hz by default) the :class:`CartesianController`
 
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from tdhl.control.compensation import PIVelocityCompensator
+from tdhl.control.compensation import LearnedResidual, PIVelocityCompensator
 from tdhl.control.kinematics import lael_kinematics
 from tdhl.control.trajectory import CartesianSegment
 from tdhl.sim.robot import Robot
@@ -41,6 +42,12 @@ class LaelConfig:
     """Add the inverse-dynamics feed-forward torque (eq. 5)."""
     compensation: bool = True
     """Add the PI compensation ε_dyn (eq. 1)."""
+    residual: bool = False
+    """Add the learnable residual Φ* (:class:`~tdhl.control.compensation.LearnedResidual`);
+    off by default: on the nominal arm the LAEL leaves 0.09 mm of tracking error (BENCHMARKS),
+    so the shipped policies and calibrations were made without it."""
+    residual_rate: float = 20.0
+    """Φ*'s learning rate (1/s)."""
     max_speed_m_s: float = 0.25
     """Default TCP speed limit (m/s)."""
     max_accel_m_s2: float = 1.0
@@ -65,6 +72,7 @@ class CartesianController:
         self.substeps = robot.world.check_rate(self.config.control_hz, "LAEL control")
         self.dt_s = 1.0 / self.config.control_hz
         self.pi = PIVelocityCompensator(kp=self.config.pi_kp, ki=self.config.pi_ki)
+        self.residual = LearnedResidual(rate=self.config.residual_rate)
         self.reset()
 
     def reset(self) -> None:
@@ -74,6 +82,7 @@ class CartesianController:
         self._qd_cmd = np.zeros(6)
         self._qd_ff_prev = np.zeros(6)
         self.pi.reset()
+        self.residual.reset()
         self._segment: CartesianSegment | None = None
         self._t_seg = 0.0
         self._target_world = self.robot.tcp_pose_world()
@@ -149,6 +158,9 @@ class CartesianController:
         cmd = qd_ff + self.config.position_gain * (self._q_des - q)
         if self.config.compensation:
             cmd = cmd + self.pi.update(self._qd_cmd - qd, self.dt_s)
+        if self.config.residual:  # Φ*: learn from the error left, then anticipate it
+            self.residual.update(q, self._q_des - q, self.dt_s)
+            cmd = cmd + self.residual.output(q)
         ff = None
         if self.config.feedforward:
             qdd = (qd_ff - self._qd_ff_prev) / self.dt_s

@@ -90,6 +90,49 @@ def lael_tracking_error(episodes: int = 3, seed: int = 0) -> dict[str, Any]:
     }
 
 
+SERVO_BIAS_RAD_S = (0.0, 0.03, -0.03, 0.02, 0.0, 0.0)
+"""The biased-servo case of :func:`lael_residual_effect`: joint velocities fall short of the
+command by this much (rad/s), a model error the LAEL does not know of."""
+
+
+def lael_residual_effect() -> dict[str, Any]:
+    """Settled TCP error (mm, mean of three reaches) of the LAEL driving a *biased* servo
+    (:data:`SERVO_BIAS_RAD_S`), with and without the learnable residual Φ*; PI on in both."""
+    from tdhl.control.kinematics import top_down_pose
+    from tdhl.control.lael import CartesianController, LaelConfig
+    from tdhl.sim.robot import Robot
+    from tdhl.sim.scenes import build_table
+    from tdhl.sim.world import World
+
+    bias = np.asarray(SERVO_BIAS_RAD_S)
+    out: dict[str, Any] = {}
+    for key, residual in (("off", False), ("on", True)):
+        world = World()
+        try:
+            build_table(world)
+            robot = Robot(world)
+            send = robot.command_joint_velocities
+
+            def biased(qd: Any, ff: Any = None, send: Any = send) -> None:
+                send(qd - bias, ff)
+
+            robot.command_joint_velocities = biased  # type: ignore[method-assign]
+            ctrl = CartesianController(robot, LaelConfig(residual=residual))
+            errors = []
+            for xyz, yaw in (
+                ([0.5, -0.1, 0.1], 0.3),
+                ([0.4, 0.2, 0.25], -1.0),
+                ([0.65, 0, 0.05], 1.2),
+            ):
+                ctrl.move_to(top_down_pose(np.array(xyz, dtype=float), yaw))
+                ctrl.run(3.0, tol_m=1e-9)  # the whole 3 s: settle
+                errors.append(1000.0 * ctrl.tracking_error_m())
+            out[f"lael_biased_servo_error_residual_{key}_mm"] = float(np.mean(errors))
+        finally:
+            world.close()
+    return out
+
+
 def hpdl_forward_timings(calls: int = 500) -> dict[str, Any]:
     """One HPDL decision's network forward (GraspPlace sizes, default config), median µs: the
     torch module vs its numpy twin (why rollouts and ``predict`` use the twin)."""

@@ -21,8 +21,9 @@ physics steps per wall second divided by bare physics steps per second on the sa
 Keys (issue 5, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
 ``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
 ``lael_tracking_error_mean_mm`` / ``_p95_mm`` — the LAEL's Cartesian tracking error in scripted
-GraspPlace episodes; ``hpdl_forward_torch_us`` / ``hpdl_forward_numpy_us`` — one decision's
-network forward in torch and in its numpy twin.
+GraspPlace episodes; ``lael_biased_servo_error_residual_{off,on}_mm`` — settled TCP error
+driving a biased servo without / with the learnable residual Φ*; ``hpdl_forward_torch_us`` /
+``hpdl_forward_numpy_us`` — one decision's network forward in torch and in its numpy twin.
 """
 
 from __future__ import annotations
@@ -149,6 +150,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     world.close()
     from tdhl.experiments.agent_bench import (
         hpdl_forward_timings,
+        lael_residual_effect,
         lael_tracking_error,
         loop_latency_timings,
     )
@@ -163,6 +165,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     latency = loop_latency_timings(loops=100 if quick else 500)
     tracking = lael_tracking_error(episodes=1 if quick else 3)
     forward = hpdl_forward_timings(calls=100 if quick else 500)
+    residual = lael_residual_effect()
     sphere = tactile_tick_timings(quick, object_name="brass_sphere_20")
     tactile = {
         **pad_frame_timings(quick),
@@ -186,6 +189,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "flat_env_bare_physics_steps_per_s": round(flat["flat_env_bare_physics_steps_per_s"], 1),
         **{k: round(v, 3) for k, v in latency.items()},
         **{k: round(v, 4) for k, v in tracking.items()},
+        **{k: round(v, 3) for k, v in residual.items()},
         **{k: round(v, 1) for k, v in forward.items()},
         "machine": f"{platform.machine()} {platform.processor() or ''}".strip(),
         "python": platform.python_version(),
