@@ -116,7 +116,7 @@ def lael_residual_effect() -> dict[str, Any]:
             def biased(qd: Any, ff: Any = None, send: Any = send) -> None:
                 send(qd - bias, ff)
 
-            robot.command_joint_velocities = biased  # type: ignore[method-assign]
+            robot.command_joint_velocities = biased  # type: ignore[method-assign, assignment]
             ctrl = CartesianController(robot, LaelConfig(residual=residual))
             errors = []
             for xyz, yaw in (
