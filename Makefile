@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup demo test test-fast lint bench clean
+.PHONY: setup demo quick test test-fast lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -13,8 +13,14 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
+# The main job: evaluate the shipped policies of every algorithm on every task, write the report.
 demo: $(STAMP)
-	OMP_NUM_THREADS=1 $(BIN)/tdhl demo
+	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset demo --out runs/demo
+
+# Retrain every algorithm at the quick budgets and ship their policies for `make demo` (~1 h).
+quick: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset quick --out runs/quick \
+		--ship-policies src/tdhl/assets/policies/quick
 
 test: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q

@@ -185,15 +185,16 @@ PRESETS: dict[str, Preset] = {
         seeds=(0,),
         option_steps=0,
         flat_steps=0,
-        trials=10,
-        ablation_trials=10,
-        stress_trials=5,
-        unseen_trials=5,
-        wind_trials=5,
-        slope_trials=5,
+        trials=6,
+        ablation_trials=6,
+        stress_trials=3,
+        unseen_trials=3,
+        wind_trials=3,
+        slope_trials=3,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
-        "every task, 5-10 trials per cell, and the full report: minutes, no training",
+        "every task and scenario, 3-6 trials per cell, and the full report: ~15 min, no "
+        "training; its numbers show the pipeline, the quick run's are in BENCHMARKS.md",
     ),
     "paper": Preset(
         "paper",
