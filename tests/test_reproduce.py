@@ -162,3 +162,33 @@ def test_shipped_policies_feed_the_demo_preset(tmp_path: Path) -> None:
     (dest / "dqn_peg_in_hole.zip").unlink()
     with pytest.raises(FileNotFoundError, match=r"dqn_peg_in_hole\.zip is missing"):
         run_preset(demo, str(tmp_path / "demo2"), workers=1, progress=False)
+
+
+def test_every_policy_the_demo_needs_is_shipped_and_loads() -> None:
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401
+    from tdhl.agents.registry import env_for, make_agent
+    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.experiments.reproduce import policies_dir
+
+    needed = {c.checkpoint for c in plan(PRESETS["demo"]).evals if c.checkpoint is not None}
+    assert len(needed) == 33  # 11 trained rows x 3 tasks
+    manifest = json.loads((policies_dir() / "quick" / "MANIFEST.json").read_text())
+    assert {f"quick/{p['file']}" for p in manifest["policies"]} == needed
+    by_file = {p["file"]: p["cell"] for p in manifest["policies"]}
+    for name, cell in sorted(by_file.items()):
+        path = policies_dir() / "quick" / name
+        flat, kwargs = env_for(cell["algo"], cell["task"], str(path))
+        env = gym.make(
+            f"tdhl/{TASK_ENV_NAMES[cell['task']]}{'Flat' if flat else ''}-v0",
+            disturbance="none",
+            **kwargs,
+        )
+        try:
+            agent = make_agent(cell["algo"], env, checkpoint=str(path))
+            obs, _ = env.reset(seed=0)
+            action, _ = agent.predict(obs, deterministic=True)
+            assert env.action_space.contains(action if flat else int(action)), name
+        finally:
+            env.close()
