@@ -162,7 +162,7 @@ PRESETS: dict[str, Preset] = {
         slope_trials=5,
         option_overrides=QUICK_BATCH,
         description="every row retrained at small budgets (60k ticks hierarchical, 20k flat) and "
-        "evaluated on 5-10 trials per cell: about an hour on 2 cores, far from converged",
+        "evaluated on 5-10 trials per cell: 75 min on 2 cores (measured), far from converged",
     ),
     "ablation": Preset(
         "ablation",
@@ -240,14 +240,13 @@ class EvalCell:
     algo: str
     task: str
     seed: int
-    """the training seed of the policy (the trials use eval seed 0 in every cell)."""
+    """the training seed of the policy (the trials' base seed is ``eval_seed``)."""
     scenario: str
     """``default`` | ``stress`` | ``unseen`` | ``wind`` | ``slope``."""
     trials: int
     group: str
     timeout_s: float
     train_key: str | None = None
-
     checkpoint: str | None = None
     """a shipped policy, relative to ``tdhl/assets/policies/`` (demo preset)."""
     eval_seed: int = 0
