@@ -205,3 +205,11 @@ def test_train_then_eval_a_tdhl_policy(tmp_path: Path) -> None:
         "--json",
     )
     assert wrong.returncode == 2 and "was trained on grasp_place" in wrong.stderr
+
+
+def test_the_cli_offers_every_trainable_algo() -> None:
+    # cli.TRAIN_ALGOS is spelled out (so --help needs no heavy import); it must not drift.
+    from tdhl.agents.registry import LEARNED_ALGOS
+    from tdhl.cli import TRAIN_ALGOS
+
+    assert TRAIN_ALGOS == LEARNED_ALGOS

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +46,15 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
     """Write ``obj`` as pretty JSON atomically."""
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+
+
+def cast_floats(state: Mapping[str, Any], half: bool) -> dict[str, Any]:
+    """A state dict with its floating tensors as float16 (``half``) or float32; other entries
+    unchanged (the shipped policies store weights as float16)."""
+    return {
+        k: (v.half() if half else v.float()) if v.is_floating_point() else v
+        for k, v in state.items()
+    }
 
 
 def cap_threads(n: int = 1) -> None:

@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from tdhl.util import atomic_write_bytes
+from tdhl.util import atomic_write_bytes, cast_floats
 
 _MOTIONS = np.array(
     [
@@ -375,7 +375,7 @@ class FlatBaselineAgent:
             import torch
 
             state = torch.load(io.BytesIO(policy_bytes or b""), weights_only=True)
-            agent.model.policy.load_state_dict({k: v.float() for k, v in state.items()})
+            agent.model.policy.load_state_dict(cast_floats(state, half=False))
         agent.vec.obs_rms = meta["obs_rms"]
         agent.episodes = int(meta["episodes"])
         if config.learner == "dqn":
@@ -397,7 +397,7 @@ def compact_flat_policy(src: str | os.PathLike[str], dest: str | os.PathLike[str
         with zipfile.ZipFile(io.BytesIO(zf.read("model.zip"))) as model_zip:
             state = torch.load(io.BytesIO(model_zip.read("policy.pth")), weights_only=True)
     buf = io.BytesIO()
-    torch.save({k: v.half() if v.is_floating_point() else v for k, v in state.items()}, buf)
+    torch.save(cast_floats(state, half=True), buf)
     out = io.BytesIO()
     with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         zf.writestr(COMPACT_ENTRY, buf.getvalue())

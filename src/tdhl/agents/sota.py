@@ -244,7 +244,6 @@ class HapticGuidance(gym.Wrapper[Any, Any, Any, Any]):
     W_SLIP = 0.05
     CONTACT_N = 0.5
     BAND_N = (2.0, 20.0)
-    SLIP_THRESHOLD_N = 0.2
 
     def guidance(self) -> float:
         frame = _task_of(self.env).cell.frame
@@ -257,7 +256,8 @@ class HapticGuidance(gym.Wrapper[Any, Any, Any, Any]):
         if np.all((pad_n >= self.BAND_N[0]) & (pad_n <= self.BAND_N[1])):
             bonus += self.W_BAND
         slip = float(frame.slip) if np.isfinite(frame.slip) else 0.0
-        return bonus - self.W_SLIP * max(slip - self.SLIP_THRESHOLD_N, 0.0)
+        tau_n = float(_task_of(self.env).cell.slip_loop.config.threshold_n)  # eq. 7's τ
+        return bonus - self.W_SLIP * max(slip - tau_n, 0.0)
 
     def step(self, action: Any) -> Any:
         obs, reward, terminated, truncated, info = self.env.step(action)

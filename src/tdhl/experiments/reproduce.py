@@ -193,7 +193,7 @@ PRESETS: dict[str, Preset] = {
         slope_trials=3,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
-        "every task and scenario, 3-6 trials per cell, and the full report: ~15 min, no "
+        "every task and scenario, 3-6 trials per cell, and the full report: 16.5 min measured, no "
         "training; its numbers show the pipeline, the quick run's are in BENCHMARKS.md",
     ),
     "paper": Preset(
@@ -518,6 +518,29 @@ def _ray_init(workers: int, address: str | None) -> bool:
     return True
 
 
+def check_backend(backend: str, address: str | None) -> None:
+    """Reject an unknown backend, or an ``--address`` without the Ray backend."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"unknown backend {backend!r}; use local or ray")
+    if address is not None and backend != "ray":
+        raise ValueError("--address applies to --backend ray")
+
+
+def progress_printer(total: int, enabled: bool) -> Callable[[str], None]:
+    """A callback that prints ``[n/total new cells, wall s] label`` on stderr per finished
+    cell (nothing when not ``enabled``)."""
+    count = [0]
+    wall0 = time.perf_counter()
+
+    def tick(label: str) -> None:
+        count[0] += 1
+        if enabled:
+            elapsed = time.perf_counter() - wall0
+            print(f"[{count[0]}/{total} new cells, {elapsed:.0f} s] {label}", file=sys.stderr)
+
+    return tick
+
+
 def reproduce(
     preset_name: str,
     out: str,
@@ -542,25 +565,14 @@ def run_preset(
     rows: Sequence[Row] = ROWS,
 ) -> dict[str, Any]:
     """:func:`reproduce` for any :class:`Preset` (and a subset of rows)."""
-    if backend not in ("local", "ray"):
-        raise ValueError(f"unknown backend {backend!r}; use local or ray")
-    if address is not None and backend != "ray":
-        raise ValueError("--address applies to --backend ray")
+    check_backend(backend, address)
     preset_name = preset.name
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
     for stale in root.rglob(".*.tmp"):  # a killed writer's temp file (its target is intact)
         stale.unlink(missing_ok=True)
     cells = plan(preset, rows)
-    total = len(cells.train) + len(cells.evals)
-    count = [0]
-    wall0 = time.perf_counter()
-
-    def tick(label: str) -> None:
-        count[0] += 1
-        if progress:
-            elapsed = time.perf_counter() - wall0
-            print(f"[{count[0]}/{total} new cells, {elapsed:.0f} s] {label}", file=sys.stderr)
+    tick = progress_printer(len(cells.train) + len(cells.evals), progress)
 
     if backend == "ray":
         started = _ray_init(workers, address)

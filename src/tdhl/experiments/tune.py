@@ -39,6 +39,8 @@ from tdhl.experiments.reproduce import (
     TrainCell,
     _ray_init,
     _run_all,
+    check_backend,
+    progress_printer,
     run_eval_cell,
     run_train_cell,
 )
@@ -72,20 +74,6 @@ class TuneGrid:
         ]
 
 
-def _config_class(algo: str) -> Any:
-    if algo in ("tdhl", "hlrl"):
-        from tdhl.agents.tdhl import TDHLConfig
-
-        return TDHLConfig
-    if algo in FLAT:
-        from tdhl.agents.sb3 import FlatBaselineConfig
-
-        return FlatBaselineConfig
-    raise ValueError(
-        f"tdhl tune: algo {algo!r} is not trainable; known: tdhl, hlrl, {', '.join(FLAT)}"
-    )
-
-
 def _hashable(value: Any) -> Any:
     return tuple(_hashable(v) for v in value) if isinstance(value, list) else value
 
@@ -107,7 +95,8 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
     grid = data.get("grid")
     if not isinstance(grid, dict) or not grid:
         raise ValueError(f"{p}: 'grid' must map config fields to lists of values")
-    cls = _config_class(algo)
+    base = _base_config(algo)
+    cls = type(base)
     fields = {f.name for f in dataclasses.fields(cls)}
     clean: dict[str, list[Any]] = {}
     for name, values in grid.items():
@@ -130,7 +119,6 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
         ) from None
     if tune_grid.steps < 1 or tune_grid.eval_trials < 1 or not tune_grid.seeds:
         raise ValueError(f"{p}: steps and eval_trials must be >= 1 and seeds non-empty")
-    base = _base_config(algo)
     for combo in tune_grid.combinations():  # every value checked before any training
         try:
             dataclasses.replace(base, **combo)
@@ -148,9 +136,13 @@ def _base_config(algo: str) -> Any:
         from tdhl.agents.tdhl import HLRL_CONFIG
 
         return HLRL_CONFIG
-    from tdhl.agents.sb3 import FLAT_BASELINES
+    if algo in FLAT:
+        from tdhl.agents.sb3 import FLAT_BASELINES
 
-    return FLAT_BASELINES[algo]
+        return FLAT_BASELINES[algo]
+    raise ValueError(
+        f"tdhl tune: algo {algo!r} is not trainable; known: tdhl, hlrl, {', '.join(FLAT)}"
+    )
 
 
 def plan_tune(
@@ -220,25 +212,12 @@ def tune_grid(
     progress: bool = True,
 ) -> dict[str, Any]:
     """Run (or finish) a grid search; returns ``tune.json``'s body."""
-    if backend not in ("local", "ray"):
-        raise ValueError(f"unknown backend {backend!r}; use local or ray")
-    if address is not None and backend != "ray":
-        raise ValueError("--address applies to --backend ray")
+    check_backend(backend, address)
     grid = load_grid(grid_path, algo)
     trials = plan_tune(algo, task, grid)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    wall0 = time.perf_counter()
-    done = [0]
-
-    def tick(label: str) -> None:
-        done[0] += 1
-        if progress:
-            print(
-                f"[{done[0]}/{2 * len(trials)} cells, {time.perf_counter() - wall0:.0f} s] {label}",
-                file=sys.stderr,
-            )
-
+    tick = progress_printer(2 * len(trials), progress)
     if backend == "ray":
         _run_ray_tune(trials, str(root), workers, address)
     trains = _run_all(run_train_cell, [t for _, t, _ in trials], str(root), workers, tick)

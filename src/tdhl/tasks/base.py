@@ -43,7 +43,7 @@ from tdhl.features.modalities import (
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.suite import SuiteConfig, TactileSuite
 from tdhl.sim.catalog import Catalog, load_catalog
-from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
+from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind, WindConfig
 from tdhl.sim.estimate import EstimatorConfig
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
@@ -139,8 +139,12 @@ class TaskSettings:
                 raise TaskError(
                     f"TaskSettings.wind_m_s must be a pair (lo, hi) in m/s, got {self.wind_m_s!r}"
                 ) from None
-            if not (0.0 <= lo <= hi and math.isfinite(hi)):
-                raise TaskError(f"TaskSettings.wind_m_s must satisfy 0 <= lo <= hi, got {(lo, hi)}")
+            try:
+                WindConfig(speed_range_m_s=(lo, hi))  # the wind model's own range check
+            except ValueError:
+                raise TaskError(
+                    f"TaskSettings.wind_m_s must satisfy 0 <= lo <= hi, got {(lo, hi)}"
+                ) from None
             if DisturbanceConfig.level(self.disturbance).wind is None:
                 raise TaskError("TaskSettings.wind_m_s needs a level with wind (default or stress)")
             object.__setattr__(self, "wind_m_s", (lo, hi))

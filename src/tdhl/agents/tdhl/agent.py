@@ -61,7 +61,7 @@ from tdhl.agents.tdhl.rollout import (
 )
 from tdhl.features.modalities import feature_index
 from tdhl.tasks.reward import RewardWeights
-from tdhl.util import atomic_write_bytes
+from tdhl.util import atomic_write_bytes, cast_floats
 
 TRAIN_SEED_OFFSET = 1 << 40
 """Training episodes reset with seeds above this, so they never coincide with evaluation trials
@@ -483,7 +483,7 @@ class TDHLAgent:
         float16 (``load`` casts them back)."""
         data = torch.load(Path(src), map_location="cpu", weights_only=True)
         data.pop("training", None)
-        data["net"] = {k: v.half() if v.is_floating_point() else v for k, v in data["net"].items()}
+        data["net"] = cast_floats(data["net"], half=True)
         buf = io.BytesIO()
         torch.save(data, buf)
         return atomic_write_bytes(dest, buf.getvalue())
@@ -529,9 +529,7 @@ class TDHLAgent:
             meta = replace(meta, env_id=live.env_id, env_kwargs=live.env_kwargs)
         config = TDHLConfig.from_dict(data["config"])
         agent = cls(env, config, int(data["seed"]), workers=workers, env_fn=env_fn, meta=meta)
-        agent.net.load_state_dict(
-            {k: v.float() if v.is_floating_point() else v for k, v in data["net"].items()}
-        )
+        agent.net.load_state_dict(cast_floats(data["net"], half=False))
         agent.tactile_norm.load_state_dict(data["tactile_norm"])
         agent.state_norm.load_state_dict(data["state_norm"])
         agent._policy = None
