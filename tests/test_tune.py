@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -56,6 +57,9 @@ def test_local_tune_writes_the_choice_and_skips_finished_trials(tmp_path: Path) 
     assert len(body["trials"]) == 2
     assert body["best"]["params"] in [t["params"] for t in body["trials"]]
     assert max(t["success_rate"] for t in body["trials"]) == body["best"]["mean_success_rate"]
+    ranked = sorted(body["trials"], key=lambda t: (t["success_rate"], t["mean_return"]))
+    assert body["best"]["params"] == ranked[-1]["params"]  # success, then validation return
+    assert all(math.isfinite(t["mean_return"]) for t in body["trials"])
     assert json.loads((out / "tune.json").read_text())["best"] == body["best"]
     assert "lr:" in (out / "best.yaml").read_text()
     results = {p: p.stat().st_mtime_ns for p in out.glob("cells/*/result.json")}

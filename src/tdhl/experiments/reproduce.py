@@ -441,6 +441,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         "success": [int(bool(r.get("success"))) for r in records],
         "time_s": [float(r.get("time_s", float("nan"))) for r in records],
         "energy_j": [float(r.get("energy_j", float("nan"))) for r in records],
+        "return": [float(r.get("episode_reward", float("nan"))) for r in records],
     }
     result = {"cell": asdict(cell), "key": cell.key, "summary": summary}
     atomic_write_json(done, result)

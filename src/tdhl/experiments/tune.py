@@ -17,7 +17,8 @@ Every combination × seed is one trial: a training run and an evaluation on *val
 ``tdhl reproduce``'s, so a re-run skips finished ones and resumes interrupted ones. With
 ``--backend ray`` the trials are scheduled by Ray Tune (one CPU each, on a local instance or the
 cluster at ``--address``); without it, by a local process pool. The choice (highest mean
-validation success; the first in grid order on a tie) goes to ``OUT/tune.json`` and
+validation success, then highest mean validation return — small budgets often leave every trial
+at 0 % — then the first in grid order) goes to ``OUT/tune.json`` and
 ``OUT/best.yaml``.
 """
 
@@ -26,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import itertools
+import math
 import sys
 import time
 from pathlib import Path
@@ -125,6 +127,18 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
         except (TypeError, ValueError) as exc:
             raise ValueError(f"{p}: the combination {combo} is not a valid config: {exc}") from None
     return tune_grid
+
+
+def _mean(values: list[float]) -> float:
+    """Mean of the finite values (NaN when there are none: cells written before returns were
+    recorded)."""
+    finite = [float(v) for v in values if math.isfinite(float(v))]
+    return sum(finite) / len(finite) if finite else float("nan")
+
+
+def _rank(entry: dict[str, Any]) -> tuple[float, float]:
+    ret = entry["mean_return"]
+    return (entry["mean_success_rate"], ret if math.isfinite(ret) else -math.inf)
 
 
 def _base_config(algo: str) -> Any:
@@ -229,6 +243,7 @@ def tune_grid(
                 "params": combo,
                 "seed": train.seed,
                 "success_rate": ev["summary"]["success_rate"],
+                "mean_return": _mean(ev["summary"].get("per_trial", {}).get("return", [])),
                 "mean_time_s": ev["summary"].get("mean_time_s"),
                 "train_wall_s": tr["summary"]["progress"]["wall_s"],
                 "train_key": train.key,
@@ -237,11 +252,18 @@ def tune_grid(
         )
     by_params = []
     for combo in grid.combinations():
-        rates = [r["success_rate"] for r in records if r["params"] == combo]
+        mine = [r for r in records if r["params"] == combo]
         by_params.append(
-            {"params": combo, "mean_success_rate": sum(rates) / len(rates), "seeds": len(rates)}
+            {
+                "params": combo,
+                "mean_success_rate": _mean([r["success_rate"] for r in mine]),
+                "mean_return": _mean([r["mean_return"] for r in mine]),
+                "seeds": len(mine),
+            }
         )
-    best = max(by_params, key=lambda b: b["mean_success_rate"])  # first wins a tie
+    # Success first; at equal success (e.g. every trial at 0 % on a small budget) the higher
+    # validation return; the first in grid order on a full tie.
+    best = max(by_params, key=_rank)
     body = {
         "algo": algo,
         "task": task,
@@ -259,6 +281,7 @@ def tune_grid(
     atomic_write_text(
         root / "best.yaml",
         f"# tdhl tune --algo {algo} --task {task} --grid {grid_path}: mean validation success "
-        f"{best['mean_success_rate']:.3f}\n" + yaml.safe_dump(best_yaml, sort_keys=True),
+        f"{best['mean_success_rate']:.3f}, mean validation return {best['mean_return']:.3f}\n"
+        + yaml.safe_dump(best_yaml, sort_keys=True),
     )
     return body
