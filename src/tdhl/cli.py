@@ -304,9 +304,10 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
     ev.add_argument(
         "--surface",
-        default="flat",
-        choices=("flat", "slope"),
-        help="GraspPlace: objects on the table or on a 5-15 degree slope",
+        default="auto",
+        choices=("auto", "flat", "slope"),
+        help="GraspPlace: the level's mix of table and 5-15 degree slopes (auto), always the "
+        "table (flat) or always a slope",
     )
     ev.add_argument(
         "--wind-m-s",

@@ -50,7 +50,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         raw_pressure: bool = False,
         slip_loop: bool = True,
         wind_m_s: tuple[float, float] | list[float] | None = None,
-        surface: str = "flat",
+        surface: str = "auto",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(

@@ -53,8 +53,9 @@ class EvalConfig:
     """Episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
     wind_m_s: tuple[float, float] | None = None
     """Mean wind speed range (m/s) replacing the level's (generalisation over wind levels)."""
-    surface: str = "flat"
-    """GraspPlace support: ``flat`` or ``slope`` (5–15°, generalisation)."""
+    surface: str = "auto"
+    """GraspPlace support: ``auto`` (the level's mix), ``flat`` or ``slope`` (5–15°, every
+    episode)."""
     adaptive: bool = True
     """False: the options run without the eq.-7 slip loop and a TDHL-RL agent without its slip
     re-planning rule (the adaptive mechanism switched off at test time)."""

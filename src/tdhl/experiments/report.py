@@ -292,7 +292,7 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             md += [""]
         for scenario, title in (
             ("wind", "wind 5–7 m/s, beyond training's 0–5"),
-            ("slope", "objects on a 5–15° slope, never seen in training"),
+            ("slope", "every object that rests stably on a 5–15° slope is put on one"),
         ):
             header, rows = _table(grouped, "grasp_place", scenario, "", main_rows)
             if rows:

@@ -95,7 +95,8 @@ class Preset:
     """GraspPlace episodes per main row with wind beyond training
     (:data:`WIND_GENERALISATION_M_S`)."""
     slope_trials: int = 0
-    """GraspPlace episodes per main row with the object on a 5–15° slope (never trained on)."""
+    """GraspPlace episodes per main row with the object on a 5–15° slope in every episode that
+    allows it (the default level trains on an even mix of table and slope)."""
     timeout_s: float = 30.0
     """episode time limit; shorter only in the plumbing check."""
     option_overrides: tuple[tuple[str, Any], ...] = ()

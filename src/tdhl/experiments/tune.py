@@ -250,7 +250,7 @@ def tune_grid(
                 "eval_key": val.key,
             }
         )
-    by_params = []
+    by_params: list[dict[str, Any]] = []
     for combo in grid.combinations():
         mine = [r for r in records if r["params"] == combo]
         by_params.append(

@@ -21,6 +21,9 @@ Array = NDArray[np.float64]
 
 TABLE_TOP_Z_M = 0.0
 TABLE_FRICTION = 0.6
+SLOPE_FRICTION = 1.0
+"""Friction of the inclined plate's top (a rubber-matted incline): objects of the plastics and
+rubbers rest on it at 5–15°; oily metals still slide and get the table."""
 PEG_HOLE_CLEARANCE_M = 0.0005
 """Clearance per side between peg and hole (m), the paper's 0.5 mm."""
 
@@ -105,7 +108,7 @@ def build_slope(
     half = size_m / 2
     body = _static_box(
         world, name, (half, half, SLOPE_THICKNESS_M / 2), tuple(centre), quat,
-        rgba=(0.6, 0.6, 0.5, 1.0),
+        rgba=(0.6, 0.6, 0.5, 1.0), friction=SLOPE_FRICTION,
     )  # fmt: skip
     return dataclasses.replace(slope, body_id=body)
 

@@ -70,7 +70,7 @@ WORKSPACE_HI_M = (0.80, 0.45, 0.50)
 """Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
 
 
-SURFACES = ("flat", "slope")
+SURFACES = ("auto", "flat", "slope")
 """Supports GraspPlace can draw (:attr:`TaskSettings.surface`)."""
 
 
@@ -105,9 +105,11 @@ class TaskSettings:
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
-    surface: str = "flat"
-    """GraspPlace's support: ``flat`` (the table) or ``slope`` (an inclined plate of 5–15° under
-    the object, wherever it rests stably there; a generalisation scenario)."""
+    surface: str = "auto"
+    """GraspPlace's support: ``auto`` (the level's: the ``default`` and ``stress`` levels put
+    the object on an inclined plate of 5–15° in a share of the episodes, ``none`` never),
+    ``flat`` (always the table) or ``slope`` (always the plate; the slope scenario). On the
+    plate only where the object rests stably, else on the table (DESIGN §5)."""
     wind_m_s: tuple[float, float] | None = None
     """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
     scenario: e.g. 5–7 m/s, beyond the default level's 0–5); None: the level's."""

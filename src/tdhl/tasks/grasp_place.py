@@ -10,8 +10,12 @@ rests within 2 cm of the target, released, was never dropped, the peak pad conta
 below the object's ``max_force_n``, all within 30 s. :class:`GroundTruthMonitor` watches an
 episode tick by tick and gives the verdict.
 
-Still to come with the option-level environment (issue 4): slopes, the lighting setting and the
-high-level options themselves.
+Slopes: at the ``default`` and ``stress`` levels a share of the episodes
+(:attr:`GraspPlaceConfig.slope_probability`) puts the object on a 5–15° plate instead of the
+table. The vision stand-in reports the plate's normal (the plane under the object) and the
+options grasp along it: the gripper approaches normal to the plate, closes, lifts straight up and
+levels the object before it carries it, so a sloped pick is a flat pick in the plate's frame
+(vertical pads on faces tilted 10° would wedge an oily metal out of the grip).
 """
 
 from __future__ import annotations
@@ -29,9 +33,10 @@ from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
-from tdhl.sim.estimate import PoseEstimator, geometry_class
+from tdhl.sim.estimate import TILT_EPS_COS, PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import (
+    SLOPE_FRICTION,
     TABLE_TOP_Z_M,
     build_slope,
     build_table,
@@ -81,9 +86,15 @@ class GraspPlaceConfig:
     """Below this speed the placed object counts as resting."""
     settle_steps: int = 100
     """Physics steps the spawned object settles before the episode starts."""
+    slope_probability: float | None = None
+    """Share of episodes whose object starts on a 5–15° slope when the surface setting is
+    ``auto`` (None: the level's, :data:`LEVEL_SLOPE_PROBABILITY`)."""
 
     def __post_init__(self) -> None:
         DisturbanceConfig.level(self.disturbance)  # raises with the known names
+        p = self.slope_probability
+        if p is not None and not (isinstance(p, (int, float)) and 0.0 <= p <= 1.0):
+            raise ValueError(f"GraspPlaceConfig.slope_probability must be in [0, 1], got {p!r}")
         lo, hi = self.target_distance_m
         if not 0 < lo <= hi:
             raise ValueError(
@@ -92,6 +103,11 @@ class GraspPlaceConfig:
         for name in ("pick_half_size_m", "success_radius_m", "timeout_s", "rest_speed_m_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"GraspPlaceConfig.{name} must be positive")
+
+
+LEVEL_SLOPE_PROBABILITY: dict[str, float] = {"none": 0.0, "default": 0.5, "stress": 0.5}
+"""Share of sloped episodes per disturbance level (surface ``auto``): the default level's
+"flat table or slope" (DESIGN §5) as an even draw."""
 
 
 @dataclass(frozen=True)
@@ -421,9 +437,16 @@ class GraspPlaceTask(Task):
     """Side of the inclined plate (m): the object's footprint with margin, so the target
     (15–30 cm away) is always on the flat table."""
     SLOPE_RANGE_DEG = (5.0, 15.0)
-    SLOPE_REST_M = 0.01
-    """An object that moves more than this while settling on the slope does not rest stably
-    there; the episode falls back to the flat table (DESIGN §5: "only where it rests stably")."""
+    SLOPE_REST_M = 0.003
+    """An object that moves more than this while settling on the slope (rolls, tips, creeps)
+    does not rest stably there; the episode falls back to the flat table (DESIGN §5: "only
+    where it rests stably")."""
+    SLOPE_SETTLE_STEPS = 300
+    """Physics steps of that settling check (0.3 s)."""
+    SLOPE_FRICTION_MARGIN = 0.1
+    """Sliding check before any physics: the object's lowest friction coefficient times the
+    plate's must exceed tan(angle) by this much, so that wind and the obstacle's push cannot
+    start a slide a short settle would miss (Bullet combines friction as a product)."""
 
     def __init__(
         self, settings: TaskSettings | None = None, config: GraspPlaceConfig | None = None
@@ -434,7 +457,8 @@ class GraspPlaceTask(Task):
         self.builder = BodyBuilder(self._cell.world)
         self.target = build_target_zone(self._cell.world, (0.5, 0.15))
         self._slope_body: int | None = None
-        if self.settings.surface == "slope":  # one plate, re-posed per episode
+        self._slope_normal: Array | None = None
+        if self.settings.surface == "slope" or self._slope_share() > 0:  # one plate, re-posed
             slope = build_slope(self._cell.world, 10.0, size_m=self.SLOPE_SIZE_M)
             self._slope_body = slope.body_id
             park_slope(self._cell.world, slope.body_id)
@@ -447,6 +471,15 @@ class GraspPlaceTask(Task):
         self._phase = "pick"
         self._done = False
         self._info: dict[str, Any] = {}
+
+    def _slope_share(self) -> float:
+        """Probability that an episode draws the slope."""
+        if self.settings.surface == "slope":
+            return 1.0
+        if self.settings.surface == "flat":
+            return 0.0
+        p = self.config.slope_probability
+        return LEVEL_SLOPE_PROBABILITY[self.settings.disturbance] if p is None else float(p)
 
     # -- Task interface ------------------------------------------------------------------------
     @property
@@ -501,7 +534,7 @@ class GraspPlaceTask(Task):
         self.estimator = PoseEstimator(
             cell.world, np.random.default_rng([seed, 1]), cell.estimator_config
         )
-        self._estimate = self.estimator.estimate(obj)
+        self._estimate = self.estimator.estimate(obj, self._support_up())
         self.metrics.reset()
         self._phase = "pick"
         self._done = False
@@ -514,6 +547,7 @@ class GraspPlaceTask(Task):
         self._progress = 0.0
         self._probes = 0
         self._grasp_z: float | None = None
+        self._grasp_pose_m: Array | None = None
         self._yaw = 0.0
         self._options_run = 0
         self._flat_ticks = 0
@@ -565,26 +599,30 @@ class GraspPlaceTask(Task):
         world = self._cell.world
         self.surface_angle_deg = 0.0
         self._support_z_m = TABLE_TOP_Z_M
-        if self._slope_body is not None:
-            srng = np.random.default_rng([seed, 5])  # its own stream: the others stay as flat
-            angle = float(srng.uniform(*self.SLOPE_RANGE_DEG))
-            slope = move_slope(
-                world, self._slope_body, angle, xy, float(srng.uniform(-math.pi, math.pi)),
-                self.SLOPE_SIZE_M,
-            )  # fmt: skip
+        self._slope_normal = None
+        srng = np.random.default_rng([seed, 5])  # its own stream: the others stay as flat
+        angle = float(srng.uniform(*self.SLOPE_RANGE_DEG))
+        plate_yaw = float(srng.uniform(-math.pi, math.pi))
+        on_slope = self._slope_body is not None and bool(srng.random() < self._slope_share())
+        mu = min(part.material.friction for part in self.spec.parts) * SLOPE_FRICTION
+        if on_slope and mu >= math.tan(math.radians(angle)) + self.SLOPE_FRICTION_MARGIN:
+            assert self._slope_body is not None
+            slope = move_slope(world, self._slope_body, angle, xy, plate_yaw, self.SLOPE_SIZE_M)
             plane_quat = world.client.getBasePositionAndOrientation(self._slope_body)[1]
             obj = self.builder.spawn_on_plane(
                 self.spec, slope.centre_xyz, plane_quat, yaw, name="object"
             )
             start = np.asarray(world.client.getBasePositionAndOrientation(obj.body_id)[0])
-            world.step(self.config.settle_steps)
+            world.step(self.SLOPE_SETTLE_STEPS)
             end = np.asarray(world.client.getBasePositionAndOrientation(obj.body_id)[0])
             if float(np.linalg.norm(end - start)) <= self.SLOPE_REST_M:
                 self.surface_angle_deg = angle
+                self._slope_normal = np.asarray(slope.normal, dtype=float)
                 self._obj = obj
                 self._support_z_m = self._bottom_z_m()
                 return obj
             world.remove_body(obj.name)  # it slid or rolled: this object gets the table
+        if self._slope_body is not None:
             park_slope(world, self._slope_body)
         return self.builder.spawn_resting(self.spec, xy, yaw, TABLE_TOP_Z_M, name="object")
 
@@ -643,41 +681,66 @@ class GraspPlaceTask(Task):
                 raise OptionAbort("failed", "fell off the table")
 
     # -- options -------------------------------------------------------------------------------
-    def _grasp_geometry(self, style: str) -> tuple[float, float, float, Array]:
-        """(yaw, width, grasp z, centre) for a grasp style from the current estimate."""
+    def _support_up(self) -> Array | None:
+        """Normal of the plate the object lies on (None: the table or the gripper), as the
+        vision stand-in sees the plane under the object."""
+        if self._slope_normal is None or self._obj is None or self._slope_body is None:
+            return None
+        c = self._cell.world.client
+        if not c.getContactPoints(bodyA=self._obj.body_id, bodyB=self._slope_body):
+            return None
+        return self._slope_normal
+
+    def _grasp_pose(self, style: str) -> tuple[float, Array, Array]:
+        """(yaw, grasp pose, approach pose above it) for a grasp style from the current
+        estimate.
+
+        Everything is computed in the support's frame (heights along the estimated ``up``):
+        on the table that is the world frame and the poses point straight down; on a slope the
+        gripper points along the plate's normal, so the pads meet faces that stand square to
+        them."""
         est = self._estimate
         yaw, width = grasp_axis_yaw(est)
-        centre = est.position_m
-        half_h = float(est.extents_m[2]) / 2
-        top_z = float(centre[2]) + half_h
-        # The lower pad must clear the support; on a slope it sits lower across the grip.
-        tilt = math.tan(math.radians(self.surface_angle_deg)) * (width + PAD_SIZE_M) / 2
-        low = self._support_z_m + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M + tilt
-        palm = top_z - (PALM_TO_TCP_M - self.PALM_CLEARANCE_M)
-        if style == "pinch":
-            z = top_z - PAD_SIZE_M / 2 - 0.003
+        if width > 2 * FINGER_TRAVEL_M - 0.005:
+            raise OptionAbort("failed", f"object {width * 1000:.0f} mm wide does not fit")
+        up = np.asarray(est.up, dtype=float)
+        centre = np.asarray(est.position_m, dtype=float)
+        half = float(est.extents_m[2]) / 2
+        # Heights along ``up`` from the object's centre: the lower pad edge clears the support
+        # (the table's known height; on a slope the plane the detector sees), the palm clears
+        # the object's top; pinch holds near the top, power at the centre.
+        if est.tilt_rad > 0.0:
+            low = -half + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M
         else:
-            z = float(centre[2])
-        return yaw, width, max(z, low, palm), centre
+            low = TABLE_TOP_Z_M + PAD_SIZE_M / 2 + self.PAD_CLEARANCE_M - float(centre[2])
+        palm = half - (PALM_TO_TCP_M - self.PALM_CLEARANCE_M)
+        h = half - PAD_SIZE_M / 2 - 0.003 if style == "pinch" else 0.0
+        h = max(h, low, palm)
+        tilt = est.tilt_matrix()
+        grasp = top_down(centre + up * h, yaw)
+        grasp[:3, :3] = tilt @ grasp[:3, :3]
+        above = top_down(centre + up * (half + self.APPROACH_HEIGHT_M), yaw)
+        above[:3, :3] = grasp[:3, :3]
+        return yaw, grasp, above
 
     def _approach(self, motions: Motions, style: str) -> tuple[float, float]:
         """Open, go above the object and descend to the grasp pose; (yaw, grasp z)."""
-        yaw, width, z, centre = self._grasp_geometry(style)
-        if width > 2 * FINGER_TRAVEL_M - 0.005:
-            raise OptionAbort("failed", f"object {width * 1000:.0f} mm wide does not fit")
+        yaw, grasp, above = self._grasp_pose(style)
         self._cell.release()
-        top = float(centre[2] + self._estimate.extents_m[2] / 2)
-        above = top_down([centre[0], centre[1], top + self.APPROACH_HEIGHT_M], yaw)
         if not motions.move(above, self.FAST_M_S):
             raise OptionAbort("failed", "approach not reached")
-        if not motions.move(top_down([centre[0], centre[1], z], yaw), self.FINE_M_S):
+        if not motions.move(grasp, self.FINE_M_S):
             raise OptionAbort("failed", "grasp pose not reached")
-        return yaw, z
+        self._grasp_pose_m = grasp
+        return yaw, float(grasp[2, 3])
 
     def _retreat_up(self, motions: Motions, dz_m: float = 0.08) -> None:
+        """Straight up from where the TCP is, in the orientation it has."""
         pose = self._cell.robot.tcp_pose_world()
-        pose[2, 3] += dz_m
-        motions.move(top_down(pose[:3, 3], self._yaw), self.FAST_M_S, timeout_s=2.0)
+        target = top_down(pose[:3, 3] + np.array([0.0, 0.0, dz_m]), self._yaw)
+        if self._slope_normal is not None and -float(pose[2, 2]) < TILT_EPS_COS:
+            target[:3, :3] = pose[:3, :3]  # tilted over a slope: leave the way the pads came
+        motions.move(target, self.FAST_M_S, timeout_s=2.0)
 
     def _probe(self, motions: Motions, stroke: bool) -> str:
         self._probes += 1
@@ -710,6 +773,10 @@ class GraspPlaceTask(Task):
         self._grasp_z = z
         pose = self._cell.robot.tcp_pose_world()
         lift = top_down([pose[0, 3], pose[1, 3], z + self.LIFT_HEIGHT_M], yaw)
+        if self._estimate.tilt_rad > 0.0:  # off a slope: up first, then level the object
+            tilted = lift.copy()
+            tilted[:3, :3] = pose[:3, :3]
+            motions.move(tilted, self.FINE_M_S)
         motions.move(lift, self.FINE_M_S)
         if self._cell.robot.opening_m() < 0.004 or not self._lifted:
             motions.open(0.2)
@@ -745,9 +812,18 @@ class GraspPlaceTask(Task):
     def _set_down(self, motions: Motions) -> str:
         cell = self._cell
         pose = cell.robot.tcp_pose_world()
-        bottom_to_tcp = float(pose[2, 3]) - self._bottom_z_m()
-        z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
-        motions.move(top_down([pose[0, 3], pose[1, 3], z], self._yaw), self.FINE_M_S)
+        if self._slope_normal is not None and self._grasp_pose_m is not None:
+            # Back where it was picked, tilted as it was (above the plate: on it).
+            back = self._grasp_pose_m.copy()
+            back[:3, 3] += self._slope_normal * self.PLACE_DROP_M
+            above = back.copy()
+            above[2, 3] = float(pose[2, 3])
+            motions.move(above, self.FINE_M_S)
+            motions.move(back, self.FINE_M_S)
+        else:
+            bottom_to_tcp = float(pose[2, 3]) - self._bottom_z_m()
+            z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
+            motions.move(top_down([pose[0, 3], pose[1, 3], z], self._yaw), self.FINE_M_S)
         motions.open(0.3)
         self._phase = "pick"
         self._lifted = False
@@ -812,7 +888,7 @@ class GraspPlaceTask(Task):
     # -- option execution ----------------------------------------------------------------------
     def _refresh_estimate(self) -> None:
         if self._obj is not None:
-            self._estimate = self.estimator.estimate(self._obj)
+            self._estimate = self.estimator.estimate(self._obj, self._support_up())
 
     def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
         if name.startswith("probe_"):

@@ -26,6 +26,6 @@ def task_class(name: str) -> type[Task]:
 def make_task(name: str, settings: TaskSettings) -> Task:
     """A task instance by name (``grasp_place``, ``slippery_vibration``, ``peg_in_hole``)."""
     cls = task_class(name)
-    if settings.surface != "flat" and name != "grasp_place":
+    if settings.surface == "slope" and name != "grasp_place":
         raise TaskError(f"surface={settings.surface!r} applies to grasp_place only, not {name!r}")
     return cls(settings)
