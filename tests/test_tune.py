@@ -84,3 +84,43 @@ def test_ray_tune_backend_gives_the_local_results(tmp_path: Path) -> None:
 
     assert outcome(ray) == outcome(local)
     assert ray["best"] == local["best"]
+
+
+def test_record_keeps_the_varied_choice_and_reproduce_trains_with_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tdhl.experiments import reproduce
+    from tdhl.experiments.tune import record_choice
+
+    body = tune_grid("dqn", "peg_in_hole", str(_grid(tmp_path)), str(tmp_path / "t"),
+                     progress=False)  # fmt: skip
+    record = tmp_path / "tuned.yaml"
+    data = record_choice(body, record)
+    # learning_starts had one value: a setting of the search, not a choice
+    assert data["dqn"]["params"] == {"lr": body["best"]["params"]["lr"]}
+    assert data["dqn"]["steps"] == 300 and data["dqn"]["task"] == "peg_in_hole"
+    assert reproduce.load_tuned(record) == {"dqn": {"lr": body["best"]["params"]["lr"]}}
+    # the quick preset trains every row with the file's values beneath its own overrides
+    record.write_text("dqn:\n  params: {lr: 0.0042}\ntdhl:\n  params: {lr: 0.0007}\n")
+    monkeypatch.setattr(reproduce, "tuned_path", lambda: record)
+    cells = {
+        (c.row, c.task): dict(c.overrides) for c in reproduce.plan(reproduce.PRESETS["quick"]).train
+    }
+    assert cells[("DQN", "grasp_place")]["lr"] == 0.0042
+    assert cells[("TDHL-RL w/o MF", "peg_in_hole")]["lr"] == 0.0007
+    assert cells[("TDHL-RL w/o MF", "peg_in_hole")]["fusion"] is False
+    assert "lr" not in cells[("PPO", "grasp_place")]
+    assert all(
+        "lr" not in dict(c.overrides) for c in reproduce.plan(reproduce.PRESETS["smoke"]).train
+    )
+    # bad files name the file, the algo and the field
+    for text, message in (
+        ("dqn:\n  params: {lr_rate: 0.1}\n", r"dqn\.params is not a valid config"),
+        ("dqn: 3\n", r"dqn\.params must be a mapping"),
+        ("nope:\n  params: {lr: 0.1}\n", "not trainable"),
+    ):
+        record.write_text(text)
+        with pytest.raises(ValueError, match=message):
+            reproduce.load_tuned(record)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        reproduce.load_tuned(tmp_path / "missing.yaml")

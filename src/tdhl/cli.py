@@ -188,7 +188,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from tdhl.experiments.tune import tune_grid
+    from tdhl.experiments.tune import record_choice, tune_grid
 
     body = tune_grid(
         args.algo,
@@ -206,8 +206,12 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         "trials": len(body["trials"]),
         "best_params": body["best"]["params"],
         "best_mean_success_rate": body["best"]["mean_success_rate"],
+        "best_mean_return": body["best"]["mean_return"],
         "out": args.out,
     }
+    if args.record:
+        record_choice(body, args.record)
+        result["recorded_in"] = args.record
     _print_result(result, args.json, width=24)
     return 0
 
@@ -390,6 +394,13 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
     tu.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
     tu.add_argument("--out", required=True, help="tuning folder (cells/, tune.json, best.yaml)")
+    tu.add_argument(
+        "--record",
+        default=None,
+        metavar="FILE",
+        help="merge the choice into this tuned-values YAML (the package's is "
+        "src/tdhl/assets/tuned.yaml, which tdhl reproduce --preset quick|paper trains with)",
+    )
     tu.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     tu.set_defaults(func=_cmd_tune)
 

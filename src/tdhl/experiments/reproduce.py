@@ -17,6 +17,7 @@ both backends give the same results.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import fcntl
 import hashlib
 import json
@@ -31,6 +32,8 @@ from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import yaml
 
 from tdhl.util import atomic_write_json
 
@@ -104,6 +107,9 @@ class Preset:
     flat_overrides: tuple[tuple[str, Any], ...] = ()
     rows: tuple[str, ...] | None = None
     """names of the rows to run (None: every row of :data:`ROWS`)."""
+    tuned: bool = False
+    """train with the grid-search choices of :func:`load_tuned` (``tdhl/assets/tuned.yaml``)
+    beneath the preset's and the row's own overrides; False: Table 1's values."""
     shipped: str | None = None
     """evaluate the policies shipped in ``tdhl/assets/policies/<shipped>/`` (written by
     ``--ship-policies`` from a run of the preset of that name) instead of training."""
@@ -129,7 +135,10 @@ QUICK_BATCH = (
     ("batch_size", 16), ("epochs", 8), ("minibatches", 2), ("round_episodes", 8),
     ("feature_episodes", 8),
 )  # fmt: skip
-"""A 60k-tick budget is ~45 episodes: small rounds and batches, so that it holds updates."""
+"""A small budget is a few dozen episodes: small rounds and batches, so that it holds updates."""
+QUICK_STEPS = 25_000
+"""The quick preset's training budget, the same for every row (control ticks): the most that
+fits its 60 minutes on 2 cores with evaluation."""
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
@@ -153,17 +162,19 @@ PRESETS: dict[str, Preset] = {
         "quick",
         tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
         seeds=(0,),
-        option_steps=60_000,
-        flat_steps=20_000,
-        trials=10,
-        ablation_trials=10,
-        stress_trials=5,
-        unseen_trials=5,
-        wind_trials=5,
-        slope_trials=5,
+        option_steps=QUICK_STEPS,
+        flat_steps=QUICK_STEPS,
+        trials=8,
+        ablation_trials=8,
+        stress_trials=4,
+        unseen_trials=4,
+        wind_trials=4,
+        slope_trials=4,
         option_overrides=QUICK_BATCH,
-        description="every row retrained at small budgets (60k ticks hierarchical, 20k flat) and "
-        "evaluated on 5-10 trials per cell: 75 min on 2 cores (measured), far from converged",
+        tuned=True,
+        description="every row retrained with its tuned values at one small budget (25k control "
+        "ticks each, hierarchical and flat alike) and evaluated on 4-8 trials per cell; far from "
+        "converged",
     ),
     "ablation": Preset(
         "ablation",
@@ -186,16 +197,16 @@ PRESETS: dict[str, Preset] = {
         seeds=(0,),
         option_steps=0,
         flat_steps=0,
-        trials=6,
-        ablation_trials=6,
+        trials=5,
+        ablation_trials=5,
         stress_trials=3,
         unseen_trials=3,
         wind_trials=3,
         slope_trials=3,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
-        "every task and scenario, 3-6 trials per cell, and the full report: 16.5 min measured, no "
-        "training; its numbers show the pipeline, the quick run's are in BENCHMARKS.md",
+        "every task and scenario, 3-5 trials per cell, and the full report, no training; its "
+        "numbers show the pipeline, the quick run's are in BENCHMARKS.md",
     ),
     "paper": Preset(
         "paper",
@@ -210,6 +221,7 @@ PRESETS: dict[str, Preset] = {
         wind_trials=100,
         slope_trials=100,
         option_overrides=(("feature_episodes", 5000),),
+        tuned=True,
         description="the paper's protocol: 3 seeds, 5000 feature-weight episodes; many machines",
     ),
 }
@@ -284,9 +296,48 @@ def policies_dir() -> Path:
     return Path(str(resources.files("tdhl") / "assets" / "policies"))
 
 
+def tuned_path() -> Path:
+    """The package's tuned-values file (written by ``tdhl tune --record``)."""
+    return Path(str(resources.files("tdhl") / "assets" / "tuned.yaml"))
+
+
+def load_tuned(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
+    """``{algo: {config field: value}}`` from a tuned-values file (default: the package's; a
+    missing default file means nothing is tuned). Errors name the file, the algo and the field."""
+    p = tuned_path() if path is None else Path(path)
+    if not p.exists():
+        if path is None:
+            return {}
+        raise FileNotFoundError(f"tuned-values file {p} does not exist")
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{p}: not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{p}: expected a mapping algo -> {{params: ...}}")
+    from tdhl.experiments.tune import _base_config  # (tune imports this module)
+
+    out: dict[str, dict[str, Any]] = {}
+    for algo, entry in data.items():
+        if not isinstance(entry, dict) or not isinstance(entry.get("params"), dict):
+            raise ValueError(f"{p}: {algo}.params must be a mapping of config fields")
+        try:
+            base = _base_config(str(algo))
+        except ValueError as exc:
+            raise ValueError(f"{p}: {exc}") from None
+        params = {k: tuple(v) if isinstance(v, list) else v for k, v in entry["params"].items()}
+        try:
+            dataclasses.replace(base, **params)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"{p}: {algo}.params is not a valid config: {exc}") from None
+        out[str(algo)] = params
+    return out
+
+
 def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
     """The cells of a preset, train cells first."""
     out = Plan()
+    tuned = load_tuned() if preset.tuned else {}
     for task in preset.tasks:
         for row in preset.select(rows):
             for seed in preset.seeds if row.trained else (0,):
@@ -299,6 +350,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                     extra = preset.flat_overrides if flat else preset.option_overrides
                     if row.algo == "hlrl":  # Traditional HL-RL has no feature-weight phase
                         extra = tuple(kv for kv in extra if kv[0] != "feature_episodes")
+                    extra = tuple({**tuned.get(row.algo, {}), **dict(extra)}.items())
                     cell = TrainCell(
                         row.name,
                         row.algo,

@@ -19,7 +19,9 @@ Every combination × seed is one trial: a training run and an evaluation on *val
 cluster at ``--address``); without it, by a local process pool. The choice (highest mean
 validation success, then highest mean validation return — small budgets often leave every trial
 at 0 % — then the first in grid order) goes to ``OUT/tune.json`` and
-``OUT/best.yaml``.
+``OUT/best.yaml``. ``record_choice`` (``tdhl tune --record FILE``) merges the choice into a
+tuned-values file; the package's own, ``tdhl/assets/tuned.yaml``, is what the ``quick`` and
+``paper`` presets of ``tdhl reproduce`` train with.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ from tdhl.experiments.reproduce import (
     _ray_init,
     _run_all,
     check_backend,
+    load_tuned,
     progress_printer,
     run_eval_cell,
     run_train_cell,
@@ -285,3 +288,41 @@ def tune_grid(
         + yaml.safe_dump(best_yaml, sort_keys=True),
     )
     return body
+
+
+def record_choice(body: dict[str, Any], path: str | Path) -> dict[str, Any]:
+    """Merge a finished search's choice (``tune.json``'s body) into the tuned-values file at
+    ``path`` (created if missing, written atomically): the values of the fields the grid varied
+    — single-valued grid fields are settings of the search, not choices — with where they came
+    from. Returns the file's new content."""
+    p = Path(path)
+    data: dict[str, Any] = {}
+    if p.exists():
+        load_tuned(p)  # refuse to merge into a broken file
+        data = yaml.safe_load(p.read_text()) or {}
+    grid = body["grid"]
+    varied = {k for k, values in grid["grid"].items() if len(values) > 1}
+    params = {
+        k: list(v) if isinstance(v, tuple) else v
+        for k, v in body["best"]["params"].items()
+        if k in varied
+    }
+    data[body["algo"]] = {
+        "params": params,
+        "task": body["task"],
+        "grid_file": body["grid_file"],
+        "steps": grid["steps"],
+        "eval_trials": grid["eval_trials"],
+        "seeds": list(grid["seeds"]),
+        "validation_success_rate": round(float(body["best"]["mean_success_rate"]), 4),
+        "validation_return": round(float(body["best"]["mean_return"]), 4),
+        "date": body["date"],
+    }
+    atomic_write_text(
+        p,
+        "# Grid-search choices per algorithm, written by `tdhl tune --record` (validation seeds\n"
+        "# from 1,000,000; never the test seeds). `params` is what `tdhl reproduce` trains with.\n"
+        + yaml.safe_dump(data, sort_keys=True),
+    )
+    load_tuned(p)
+    return data
