@@ -140,3 +140,18 @@ def test_flat_surface_is_the_table() -> None:
             assert np.isclose(env.task._support_z_m, 0.0)
     finally:
         env.close()
+
+
+def test_eval_summaries_count_the_sloped_episodes_apart() -> None:
+    from tdhl.experiments.evaluate import EvalConfig, summarise
+
+    records = [
+        {"success": True, "surface_angle_deg": 0.0},
+        {"success": True, "surface_angle_deg": 9.5},
+        {"success": False, "surface_angle_deg": 12.0, "reason": "dropped"},
+    ]
+    out = summarise(EvalConfig("oracle", "grasp_place", trials=3), records, 1.0)
+    assert out["sloped_trials"] == 2 and out["sloped_success_rate"] == 0.5
+    assert out["success_rate"] == 2 / 3
+    peg = summarise(EvalConfig("oracle", "peg_in_hole", trials=1), [{"success": True}], 1.0)
+    assert "sloped_trials" not in peg

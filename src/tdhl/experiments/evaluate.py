@@ -187,6 +187,12 @@ def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) 
         if not r.get("success")
     )
     out["failure_reasons"] = dict(failures.most_common())
+    sloped = [r for r in records if float(r.get("surface_angle_deg") or 0.0) > 0.0]
+    if any("surface_angle_deg" in r for r in records):  # GraspPlace: the sloped episodes apart
+        out["sloped_trials"] = len(sloped)
+        out["sloped_success_rate"] = (
+            sum(1 for r in sloped if r.get("success")) / len(sloped) if sloped else None
+        )
     out["trials"] = n
     out["wall_s"] = wall_s
     return out
