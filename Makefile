@@ -17,7 +17,7 @@ setup: $(STAMP)
 demo: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset demo --out runs/demo
 
-# Retrain every algorithm at the quick budgets and ship their policies for `make demo` (~1 h).
+# Retrain every algorithm at the quick budget and ship their policies for `make demo` (~50 min).
 quick: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset quick --out runs/quick \
 		--ship-policies src/tdhl/assets/policies/quick

@@ -173,8 +173,8 @@ PRESETS: dict[str, Preset] = {
         option_overrides=QUICK_BATCH,
         tuned=True,
         description="every row retrained with its tuned values at one small budget (25k control "
-        "ticks each, hierarchical and flat alike) and evaluated on 4-8 trials per cell; far from "
-        "converged",
+        "ticks each, hierarchical and flat alike) and evaluated on 4-8 trials per cell: 49 min on "
+        "2 cores (measured), far from converged",
     ),
     "ablation": Preset(
         "ablation",
