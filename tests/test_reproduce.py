@@ -192,3 +192,14 @@ def test_every_policy_the_demo_needs_is_shipped_and_loads() -> None:
             assert env.action_space.contains(action if flat else int(action)), name
         finally:
             env.close()
+
+
+def test_cells_are_scheduled_longest_first() -> None:
+    from tdhl.experiments.reproduce import _expected_cost
+
+    cells = plan(PRESETS["quick"])
+    flat = next(c for c in cells.evals if c.algo == "dqn" and c.scenario == "default")
+    hier = next(c for c in cells.evals if c.algo == "tdhl" and c.scenario == "default")
+    stress = next(c for c in cells.evals if c.algo == "tdhl" and c.scenario == "stress")
+    assert _expected_cost(flat) > _expected_cost(hier) > _expected_cost(stress)
+    assert _expected_cost(cells.train[0]) > _expected_cost(flat)

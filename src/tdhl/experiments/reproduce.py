@@ -197,15 +197,15 @@ PRESETS: dict[str, Preset] = {
         seeds=(0,),
         option_steps=0,
         flat_steps=0,
-        trials=5,
-        ablation_trials=5,
-        stress_trials=3,
-        unseen_trials=3,
-        wind_trials=3,
-        slope_trials=3,
+        trials=3,
+        ablation_trials=3,
+        stress_trials=2,
+        unseen_trials=2,
+        wind_trials=2,
+        slope_trials=2,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
-        "every task and scenario, 3-5 trials per cell, and the full report, no training; its "
+        "every task and scenario, 2-3 trials per cell, and the full report, no training; its "
         "numbers show the pipeline, the quick run's are in BENCHMARKS.md",
     ),
     "paper": Preset(
@@ -501,6 +501,13 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
     return result
 
 
+def _expected_cost(cell: Any) -> float:
+    """A rough relative cost of a cell for scheduling: training ticks, or evaluation episodes —
+    a flat agent's ×3 (its failures run to the time limit, at a slower tick)."""
+    work = float(cell.steps if isinstance(cell, TrainCell) else cell.trials)
+    return work * (3.0 if cell.algo in FLAT else 1.0)
+
+
 def _run_all(
     fn: Callable[[Any, str], dict[str, Any]],
     cells: Sequence[Any],
@@ -514,6 +521,8 @@ def _run_all(
         if i not in todo:
             results[i] = fn(c, root)
     if todo and workers > 1:
+        # Longest first, so the pool's last minutes are not one long cell beside an idle core.
+        todo.sort(key=lambda i: -_expected_cost(cells[i]))
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
             futures = {pool.submit(fn, cells[i], root): i for i in todo}
             for fut in as_completed(futures):
