@@ -203,3 +203,13 @@ def test_cells_are_scheduled_longest_first() -> None:
     stress = next(c for c in cells.evals if c.algo == "tdhl" and c.scenario == "stress")
     assert _expected_cost(flat) > _expected_cost(hier) > _expected_cost(stress)
     assert _expected_cost(cells.train[0]) > _expected_cost(flat)
+
+
+def test_ablation_figure_takes_a_full_success_row() -> None:
+    from tdhl.experiments.evaluate import wilson_ci95
+    from tdhl.experiments.report import _ablation_figure
+
+    lo, hi = wilson_ci95(3, 3)
+    pools = [("full", {"success": 100.0, "ci": (100 * lo, 100 * hi * (1 - 1e-15))})]
+    fig = _ablation_figure(pools, "t")  # matplotlib refuses negative error bars
+    assert fig is not None

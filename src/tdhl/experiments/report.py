@@ -238,6 +238,7 @@ def _ablation_figure(pools: list[tuple[str, dict[str, Any]]], title: str) -> Any
     names = [n for n, _ in pools]
     vals = [p["success"] for _, p in pools]
     err = np.array([[p["success"] - p["ci"][0], p["ci"][1] - p["success"]] for _, p in pools]).T
+    err = np.maximum(err, 0.0)  # at 100 % the Wilson bound sits a rounding error below the rate
     ax.bar(range(len(vals)), vals, yerr=err if len(vals) else None, capsize=4)
     ax.set_xticks(range(len(vals)), names, rotation=15, fontsize=8)
     ax.set_ylabel("success % (95 % Wilson CI)")
