@@ -3,8 +3,8 @@
 It reports what a camera-based detector would: the object's position and yaw with Gaussian error,
 its axis-aligned extents in its own (yaw) frame, the tilt of the surface it rests on (the up axis
 of its rest frame: world z on the table, the plate's normal on a slope) and a coarse geometry
-class. It never reports
-friction, mass or material — those are for touch to find out. Worse lighting scales the noise.
+class. It never reports friction, mass or material — those are for touch to find out. Worse
+lighting scales the noise.
 """
 
 from __future__ import annotations
