@@ -57,6 +57,11 @@ def cast_floats(state: Mapping[str, Any], half: bool) -> dict[str, Any]:
     }
 
 
+def lists_to_tuples(value: Any) -> Any:
+    """``value`` with every (nested) list made a tuple: YAML lists as hashable config values."""
+    return tuple(lists_to_tuples(v) for v in value) if isinstance(value, list) else value
+
+
 def cap_threads(n: int = 1) -> None:
     """Cap BLAS/OpenMP/torch threads for worker processes on small machines."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):

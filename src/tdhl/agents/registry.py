@@ -15,6 +15,25 @@ FLAT_ALGOS = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
 LEARNED_ALGOS = ("tdhl", "hlrl", *FLAT_ALGOS)
 
 
+def base_config(algo: str) -> Any:
+    """The default config of a trainable algo: ``TDHLConfig()`` for TDHL-RL, ``HLRL_CONFIG``
+    for Traditional HL-RL, the :data:`~tdhl.agents.sb3.FLAT_BASELINES` entry (Table 1) for the
+    flat and SOTA-inspired agents."""
+    if algo == "tdhl":
+        from tdhl.agents.tdhl import TDHLConfig
+
+        return TDHLConfig()
+    if algo == "hlrl":
+        from tdhl.agents.tdhl import HLRL_CONFIG
+
+        return HLRL_CONFIG
+    if algo in FLAT_ALGOS:
+        from tdhl.agents.sb3 import FLAT_BASELINES
+
+        return FLAT_BASELINES[algo]
+    raise ValueError(f"algo {algo!r} is not trainable; known: {', '.join(LEARNED_ALGOS)}")
+
+
 def env_for(algo: str, task: str, checkpoint: str | None = None) -> tuple[bool, dict[str, Any]]:
     """(whether ``algo`` acts on the flat env, the env kwargs it needs): the flat baselines'
     modalities; for TDHL-RL / HL-RL the options run as the policy was trained (w/o AA: no

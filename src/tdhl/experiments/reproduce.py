@@ -35,7 +35,8 @@ from typing import Any
 
 import yaml
 
-from tdhl.util import atomic_write_json
+from tdhl.agents.registry import FLAT_ALGOS, base_config
+from tdhl.util import atomic_write_json, lists_to_tuples
 
 
 @dataclass(frozen=True)
@@ -74,7 +75,7 @@ ROWS: tuple[Row, ...] = (
 """Every row the paper compares. The SOTA-inspired rows (Table 5) are re-implementations of each
 method's central idea (:mod:`tdhl.agents.sota`), not the published systems."""
 
-FLAT = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
+FLAT = FLAT_ALGOS
 
 
 @dataclass(frozen=True)
@@ -315,17 +316,15 @@ def load_tuned(path: str | Path | None = None) -> dict[str, dict[str, Any]]:
         raise ValueError(f"{p}: not valid YAML: {exc}") from None
     if not isinstance(data, dict):
         raise ValueError(f"{p}: expected a mapping algo -> {{params: ...}}")
-    from tdhl.experiments.tune import _base_config  # (tune imports this module)
-
     out: dict[str, dict[str, Any]] = {}
     for algo, entry in data.items():
         if not isinstance(entry, dict) or not isinstance(entry.get("params"), dict):
             raise ValueError(f"{p}: {algo}.params must be a mapping of config fields")
         try:
-            base = _base_config(str(algo))
+            base = base_config(str(algo))
         except ValueError as exc:
             raise ValueError(f"{p}: {exc}") from None
-        params = {k: tuple(v) if isinstance(v, list) else v for k, v in entry["params"].items()}
+        params = {k: lists_to_tuples(v) for k, v in entry["params"].items()}
         try:
             dataclasses.replace(base, **params)
         except (TypeError, ValueError) as exc:

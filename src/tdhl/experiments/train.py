@@ -130,7 +130,8 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401
-    from tdhl.agents.tdhl import HLRL_CONFIG, TDHLAgent, TDHLConfig
+    from tdhl.agents.registry import base_config
+    from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
     from tdhl.envs.registration import TASK_ENV_NAMES
     from tdhl.util import cap_threads
 
@@ -140,7 +141,7 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     out = Path(config.out)
     ckpt = out / "checkpoint.pt"
     _check_out(config, ckpt)
-    base = HLRL_CONFIG if config.algo == "hlrl" else TDHLConfig()
+    base = base_config(config.algo)
     agent_config = TDHLConfig.from_dict({**base.to_dict(), **config.agent})
     env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}-v0"
     env = gym.make(env_id, **env_kwargs(config, agent_config.adaptive))

@@ -37,8 +37,8 @@ from typing import Any
 
 import yaml
 
+from tdhl.agents.registry import base_config
 from tdhl.experiments.reproduce import (
-    FLAT,
     EvalCell,
     TrainCell,
     _ray_init,
@@ -49,7 +49,7 @@ from tdhl.experiments.reproduce import (
     run_eval_cell,
     run_train_cell,
 )
-from tdhl.util import atomic_write_json, atomic_write_text
+from tdhl.util import atomic_write_json, atomic_write_text, lists_to_tuples
 
 VALIDATION_SEED = 1_000_000
 """first episode seed of the validation trials."""
@@ -79,10 +79,6 @@ class TuneGrid:
         ]
 
 
-def _hashable(value: Any) -> Any:
-    return tuple(_hashable(v) for v in value) if isinstance(value, list) else value
-
-
 def load_grid(path: str | Path, algo: str) -> TuneGrid:
     """Read and check a grid file; errors name the file and the field."""
     p = Path(path)
@@ -100,7 +96,7 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
     grid = data.get("grid")
     if not isinstance(grid, dict) or not grid:
         raise ValueError(f"{p}: 'grid' must map config fields to lists of values")
-    base = _base_config(algo)
+    base = base_config(algo)
     cls = type(base)
     fields = {f.name for f in dataclasses.fields(cls)}
     clean: dict[str, list[Any]] = {}
@@ -109,7 +105,7 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
             raise ValueError(f"{p}: grid.{name} is not a {cls.__name__} field of {algo!r}")
         if not isinstance(values, list) or not values:
             raise ValueError(f"{p}: grid.{name} must be a non-empty list, got {values!r}")
-        clean[name] = [_hashable(v) for v in values]
+        clean[name] = [lists_to_tuples(v) for v in values]
     try:
         tune_grid = TuneGrid(
             clean,
@@ -142,24 +138,6 @@ def _mean(values: list[float]) -> float:
 def _rank(entry: dict[str, Any]) -> tuple[float, float]:
     ret = entry["mean_return"]
     return (entry["mean_success_rate"], ret if math.isfinite(ret) else -math.inf)
-
-
-def _base_config(algo: str) -> Any:
-    if algo == "tdhl":
-        from tdhl.agents.tdhl import TDHLConfig
-
-        return TDHLConfig()
-    if algo == "hlrl":
-        from tdhl.agents.tdhl import HLRL_CONFIG
-
-        return HLRL_CONFIG
-    if algo in FLAT:
-        from tdhl.agents.sb3 import FLAT_BASELINES
-
-        return FLAT_BASELINES[algo]
-    raise ValueError(
-        f"tdhl tune: algo {algo!r} is not trainable; known: tdhl, hlrl, {', '.join(FLAT)}"
-    )
 
 
 def plan_tune(
@@ -324,5 +302,4 @@ def record_choice(body: dict[str, Any], path: str | Path) -> dict[str, Any]:
         "# from 1,000,000; never the test seeds). `params` is what `tdhl reproduce` trains with.\n"
         + yaml.safe_dump(data, sort_keys=True),
     )
-    load_tuned(p)
     return data
