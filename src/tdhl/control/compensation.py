@@ -43,8 +43,8 @@ class PIVelocityCompensator:
     def update(self, velocity_error: Array, dt_s: float) -> Array:
         """Return ε_dyn for this tick from ``velocity_error`` (rad/s) over ``dt_s``."""
         err = np.asarray(velocity_error, dtype=float)
-        self._integral = np.clip(
-            self._integral + err * dt_s, -self.integral_limit, self.integral_limit
+        self._integral = (self._integral + err * dt_s).clip(
+            -self.integral_limit, self.integral_limit
         )
         out: Array = self.kp * err + self.ki * self._integral
         return out

@@ -264,27 +264,27 @@ def lael_kinematics(
     return np.clip(q_des, -_Q_LIMIT, _Q_LIMIT), qd_ff, float(stats[0]), float(stats[3])
 
 
-def pose_from_xyz_rpy(xyz: Array, rpy: Array) -> Array:
+def pose_from_xyz_rpy(xyz: Array, rpy: Array | tuple[float, float, float]) -> Array:
     """4×4 pose from position (m) and roll-pitch-yaw (rad, fixed-axis XYZ as PyBullet uses)."""
     roll, pitch, yaw = (float(v) for v in rpy)
     cr, sr = math.cos(roll), math.sin(roll)
     cp, sp = math.cos(pitch), math.sin(pitch)
     cy, sy = math.cos(yaw), math.sin(yaw)
-    t = np.eye(4)
-    t[:3, :3] = np.array(
+    x, y, z = (float(v) for v in xyz)
+    t: Array = np.array(
         [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, x],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, y],
+            [-sp, cp * sr, cp * cr, z],
+            [0.0, 0.0, 0.0, 1.0],
         ]
     )
-    t[:3, 3] = np.asarray(xyz, dtype=float)
     return t
 
 
 def top_down_pose(xyz: Array | list[float], yaw_rad: float) -> Array:
     """TCP pose pointing straight down (tool z = −world z) with the fingers' closing axis at yaw."""
-    return pose_from_xyz_rpy(np.asarray(xyz, dtype=float), np.array([math.pi, 0.0, yaw_rad]))
+    return pose_from_xyz_rpy(np.asarray(xyz, dtype=float), (math.pi, 0.0, yaw_rad))
 
 
 def flange_inv() -> Array:

@@ -124,7 +124,7 @@ class CartesianController:
         twist = np.asarray(twist_world, dtype=float)
         if goal.shape != (4, 4) or twist.shape != (6,):
             raise ValueError("servo needs a 4x4 pose and a 6-vector twist")
-        if not (np.all(np.isfinite(goal)) and np.all(np.isfinite(twist))):
+        if not (np.isfinite(goal).all() and np.isfinite(twist).all()):
             raise ValueError("servo pose and twist must be finite")
         self._segment = None
         self._target_world = goal.copy()
@@ -142,7 +142,7 @@ class CartesianController:
     def tick(self) -> None:
         """Compute and send one control tick's commands (does not step physics)."""
         robot = self.robot
-        q, qd, _ = robot.joint_state()
+        q, qd, _ = robot.joint_state(copy=False)
         if self._segment is None:
             pose_w, twist_w = self._target_world, self._servo_twist
         else:

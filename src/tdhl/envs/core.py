@@ -103,7 +103,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
 
     def _obs(self) -> ObsDict:
         raw = self.task.observation(touch_memory=self.touch_memory)
-        out = {k: np.clip(v, -OBS_BOUND, OBS_BOUND) for k, v in raw.items()}
+        out = {k: v.clip(-OBS_BOUND, OBS_BOUND) for k, v in raw.items()}
         if self.raw_pressure:
             frame = self.task.cell.frame
             p = np.zeros(2 * 32 * 32) if frame is None else frame.pressure.reshape(-1)
@@ -219,9 +219,9 @@ class FlatEnv(_TdhlEnv):
             raise ValueError(
                 f"flat action must have shape ({TaskCell.FLAT_ACTION_DIM},), got {a.shape}"
             )
-        if not np.all(np.isfinite(a)):
+        if not np.isfinite(a).all():
             raise ValueError(f"flat action must be finite, got {a.tolist()}")
-        r_low, r_state = self.task.flat_tick(np.clip(a, -1.0, 1.0))
+        r_low, r_state = self.task.flat_tick(a.clip(-1.0, 1.0))
         weights = self.task.reward_weights
         slip = self.task.cell.frame.slip if self.task.cell.frame is not None else 0.0
         terms = multi_level_reward(0.0, r_low, r_state, float(slip), weights)

@@ -115,17 +115,23 @@ class Wind:
 
     def drag_force_n(self, body_id: int) -> Array:
         """Drag on ``body_id`` now: ½ρC_dA|v_rel|v_rel (N, world frame)."""
-        lin, _ = self.world.client.getBaseVelocity(body_id)
-        rel = self.velocity_m_s() - np.asarray(lin)
-        rel[2] = 0.0
-        speed = float(np.linalg.norm(rel))
+        return np.array(self._drag(body_id))
+
+    def _drag(self, body_id: int) -> list[float]:
+        # Plain float arithmetic (it runs at 100 Hz per exposed body): the horizontal relative
+        # velocity, the frontal area it sees, and the quadratic drag along it.
+        (vx, vy, _), _ = self.world.client.getBaseVelocity(body_id)
+        rx = self.speed_m_s * math.cos(self.direction_rad) - vx
+        ry = self.speed_m_s * math.sin(self.direction_rad) - vy
+        # numpy's norm (a BLAS dot), not math.sqrt(rx*rx + ry*ry): it rounds differently and
+        # the rollouts recorded before this rewrite stay bit-identical.
+        speed = float(np.linalg.norm(np.array((rx, ry, 0.0))))
         if speed == 0.0:
-            return np.zeros(3)
-        ext = self._bodies[body_id]
-        ux, uy = abs(rel[0]) / speed, abs(rel[1]) / speed
-        area = ux * ext[1] * ext[2] + uy * ext[0] * ext[2]
-        out: Array = 0.5 * AIR_DENSITY_KG_M3 * self.config.drag_coefficient * area * speed * rel
-        return out
+            return [0.0, 0.0, 0.0]
+        ex, ey, ez = (float(v) for v in self._bodies[body_id])
+        area = abs(rx) / speed * ey * ez + abs(ry) / speed * ex * ez
+        k = 0.5 * AIR_DENSITY_KG_M3 * self.config.drag_coefficient * area * speed
+        return [k * rx, k * ry, 0.0]
 
     def _advance(self, dt_s: float) -> None:
         cfg = self.config
@@ -148,7 +154,7 @@ class Wind:
         c = world.client
         if self._steps_left <= 0 or len(self._forces) != len(self._bodies):
             self._advance(world.dt_s * self.UPDATE_EVERY_STEPS)
-            self._forces = [(b, self.drag_force_n(b).tolist()) for b in self._bodies]
+            self._forces = [(b, self._drag(b)) for b in self._bodies]
             self._steps_left = self.UPDATE_EVERY_STEPS
         self._steps_left -= 1
         for body_id, force in self._forces:

@@ -99,6 +99,12 @@ class Robot:
         self._ff_version = 0
         self._js_key: tuple[int, int] | None = None
         self._js: tuple[Array, Array, Array] = (np.zeros(6), np.zeros(6), np.zeros(6))
+        # Per-state caches of the finger joint states and the TCP pose (keyed on world.version;
+        # None after a re-pose without a physics step).
+        self._fs_key: int | None = None
+        self._fs: tuple[Any, ...] = ()
+        self._tcp_key: int | None = None
+        self._tcp = np.eye(4)
         self._ff_list = [0.0] * 6
         self._ff_limit = 0.8 * self._torque_limit
         self._velocity_gains = [self.config.arm_velocity_gain] * 6
@@ -145,7 +151,7 @@ class Robot:
     def reset(self, q: Array | None = None, opening_m: float = 2 * FINGER_TRAVEL_M) -> None:
         """Re-pose joints (arm at ``q`` or home, gripper at ``opening_m``) with zero velocity."""
         q_arr = np.asarray(self.config.home_q_rad if q is None else q, dtype=float)
-        self._js_key = None  # joints are re-posed without a physics step
+        self.invalidate()  # joints are re-posed without a physics step
         c = self._c
         for j, angle in zip(self.arm_joints, q_arr, strict=True):
             c.resetJointState(self.id, j, float(angle), 0.0)
@@ -156,12 +162,21 @@ class Robot:
         self._grip_closing = False
         self._send_gripper(opening=True, force_n=GRIP_FORCE_MAX_N, speed_m_s=GRIP_SPEED_MAX_M_S)
 
+    def invalidate(self) -> None:
+        """Forget the cached joint states and TCP pose (after a re-pose that took no physics
+        step, e.g. ``resetJointState`` from outside)."""
+        self._js_key = None
+        self._fs_key = None
+        self._tcp_key = None
+
     # -- proprioception ------------------------------------------------------------------------
-    def joint_state(self) -> tuple[Array, Array, Array]:
+    def joint_state(self, copy: bool = True) -> tuple[Array, Array, Array]:
         """Arm joint positions (rad), velocities (rad/s) and applied motor torques (N·m).
 
         Read once per simulation state (the LAEL, the task's bookkeeping and the observation all
-        ask within one control tick); callers get copies.
+        ask within one control tick); callers get copies (``copy=False``: the cached arrays
+        themselves, for readers that do not change them; a new state brings new arrays, the
+        cached ones are never written in place).
         """
         key = (self.world.version, self._ff_version)
         if key != self._js_key:
@@ -173,21 +188,31 @@ class Robot:
             )
             self._js_key = key
         q, qd, tau = self._js
+        if not copy:
+            return q, qd, tau
         return q.copy(), qd.copy(), tau.copy()
+
+    def _finger_states(self) -> tuple[Any, ...]:
+        """The finger joints' PyBullet states, read once per simulation state."""
+        key = self.world.version
+        if key != self._fs_key:
+            self._fs = tuple(self._c.getJointStates(self.id, self.finger_joints))
+            self._fs_key = key
+        return self._fs
 
     def finger_positions(self) -> Array:
         """Finger joint values (m): distance of each pad face from the gripper centre plane."""
-        states = self._c.getJointStates(self.id, self.finger_joints)
-        return np.array([s[0] for s in states])
+        return np.array([s[0] for s in self._finger_states()])
 
     def opening_m(self) -> float:
         """Distance between the two pad faces (m)."""
-        return float(np.sum(self.finger_positions()))
+        left, right = self._finger_states()
+        return float(left[0] + right[0])
 
     def measured_grip_force_n(self) -> float:
         """Grip force from the finger motors' effort (the "motor current" reading), N."""
-        states = self._c.getJointStates(self.id, self.finger_joints)
-        return float(np.mean([abs(s[3]) for s in states]))
+        left, right = self._finger_states()
+        return float((abs(left[3]) + abs(right[3])) / 2)
 
     def link_pose(self, link: int) -> Array:
         """World 4×4 pose of a link frame (ground truth of the simulator)."""
@@ -198,7 +223,12 @@ class Robot:
         return t
 
     def tcp_pose_world(self) -> Array:
-        return self.link_pose(self.tcp_link)
+        """World 4×4 pose of the TCP (read once per simulation state; callers get a copy)."""
+        key = self.world.version
+        if key != self._tcp_key:
+            self._tcp = self.link_pose(self.tcp_link)
+            self._tcp_key = key
+        return self._tcp.copy()
 
     def tcp_velocity_world(self) -> Array:
         """Linear velocity of the TCP in the world frame (m/s)."""
@@ -221,16 +251,16 @@ class Robot:
         servo's own torque is limited so that servo + feed-forward stay within the joint limits.
         """
         qd_arr = np.asarray(qd, dtype=float)
-        if qd_arr.shape != (6,) or not np.all(np.isfinite(qd_arr)):
+        if qd_arr.shape != (6,) or not np.isfinite(qd_arr).all():
             raise ValueError(f"joint velocity command must be 6 finite values, got {qd_arr!r}")
-        qd_arr = np.clip(qd_arr, -self._speed_limit, self._speed_limit)
+        qd_arr = qd_arr.clip(-self._speed_limit, self._speed_limit)
         if ff_torque is None:
             ff = np.zeros(6)
         else:
             ff = np.asarray(ff_torque, dtype=float)
-            if ff.shape != (6,) or not np.all(np.isfinite(ff)):
+            if ff.shape != (6,) or not np.isfinite(ff).all():
                 raise ValueError(f"feed-forward torque must be 6 finite values, got {ff!r}")
-            ff = np.clip(ff, -self._ff_limit, self._ff_limit)
+            ff = ff.clip(-self._ff_limit, self._ff_limit)
         self._ff_torque = ff
         self._ff_list = ff.tolist()
         self._ff_version += 1
@@ -260,12 +290,12 @@ class Robot:
 
         The fingers are held at their current positions with zero velocity/acceleration.
         """
-        fingers = self.finger_positions().tolist()
+        fingers = [s[0] for s in self._finger_states()]
         tau = self._c.calculateInverseDynamics(
             self.id,
-            list(map(float, q)) + fingers,
-            list(map(float, qd)) + [0.0, 0.0],
-            list(map(float, qdd)) + [0.0, 0.0],
+            np.asarray(q, dtype=float).tolist() + fingers,
+            np.asarray(qd, dtype=float).tolist() + [0.0, 0.0],
+            np.asarray(qdd, dtype=float).tolist() + [0.0, 0.0],
         )
         return np.asarray(tau[:6], dtype=float)
 

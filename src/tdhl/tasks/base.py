@@ -67,6 +67,8 @@ measured grip force, commanded grip force, time fraction."""
 
 WORKSPACE_LO_M = (0.25, -0.45, TABLE_TOP_Z_M + 0.005)
 WORKSPACE_HI_M = (0.80, 0.45, 0.50)
+_WORKSPACE_LO = np.array(WORKSPACE_LO_M)
+_WORKSPACE_HI = np.array(WORKSPACE_HI_M)
 """Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
 
 
@@ -485,7 +487,7 @@ class TaskCell:
     # -- observation pieces --------------------------------------------------------------------
     def proprio(self) -> NDArray[np.float32]:
         """Proprioception (see :data:`PROPRIO_DIM`)."""
-        q, qd, _ = self.robot.joint_state()
+        q, qd, _ = self.robot.joint_state(copy=False)
         tcp = self.robot.tcp_pose_world()
         yaw = math.atan2(tcp[1, 0], tcp[0, 0])
         out = np.concatenate(
@@ -533,7 +535,7 @@ class TaskCell:
 
 def clamp_to_workspace(xyz: Array) -> Array:
     """Keep a TCP target inside :data:`WORKSPACE_LO_M` … :data:`WORKSPACE_HI_M`."""
-    out: Array = np.clip(np.asarray(xyz, dtype=float), WORKSPACE_LO_M, WORKSPACE_HI_M)
+    out: Array = np.asarray(xyz, dtype=float).clip(_WORKSPACE_LO, _WORKSPACE_HI)
     return out
 
 
@@ -717,13 +719,13 @@ class Task(ABC):
         pads' true normal forces), contact force (default: their max), whether the object is
         carried, and slipping — the true slip speed above :attr:`SLIP_SPEED_M_S`, counted only
         where ``slip_gate``."""
-        slipping = slip_gate and bool(np.max(frame.truth.slip_speed_m_s) > self.SLIP_SPEED_M_S)
-        _, qd, tau = self._cell.robot.joint_state()
+        slipping = slip_gate and bool(frame.truth.slip_speed_m_s.max() > self.SLIP_SPEED_M_S)
+        _, qd, tau = self._cell.robot.joint_state(copy=False)
         self.metrics.tick(
             tau,
             qd,
-            grip_force_n=float(np.mean(force_n)),
-            contact_force_n=float(np.max(force_n)) if contact_force_n is None else contact_force_n,
+            grip_force_n=float(force_n.mean()),
+            contact_force_n=float(force_n.max()) if contact_force_n is None else contact_force_n,
             transporting=transporting,
             slipping=slipping,
         )

@@ -33,7 +33,7 @@ from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
-from tdhl.sim.estimate import TILT_EPS_COS, PoseEstimator, geometry_class
+from tdhl.sim.estimate import TILT_EPS_COS, PoseEstimate, PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import (
     SLOPE_FRICTION,
@@ -468,6 +468,8 @@ class GraspPlaceTask(Task):
         self._support_z_m = TABLE_TOP_Z_M
         self.metrics = MetricsRecorder(dt_s=self._cell.dt_s)
         self._obj: SpawnedObject | None = None
+        self._estimate_vec: tuple[PoseEstimate, tuple[float, float], NDArray[np.float32]] | None
+        self._estimate_vec = None
         self._phase = "pick"
         self._done = False
         self._info: dict[str, Any] = {}
@@ -575,12 +577,17 @@ class GraspPlaceTask(Task):
 
     def estimate(self) -> NDArray[np.float32]:
         est = self._estimate
+        cached = self._estimate_vec
+        # The vector changes only with a new estimate (every 10 ticks in flat control).
+        if cached is not None and cached[0] is est and cached[1] == self.target_xy:
+            return cached[2].copy()
         geo = np.zeros(len(GEOMETRY_CLASSES))
         if est.geometry in GEOMETRY_CLASSES:
             geo[GEOMETRY_CLASSES.index(est.geometry)] = 1.0
         out = np.concatenate([est.as_vector(), self.target_xy, geo])
         vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
-        return vec
+        self._estimate_vec = (est, self.target_xy, vec)
+        return vec.copy()
 
     @property
     def probes_done(self) -> int:
@@ -642,7 +649,7 @@ class GraspPlaceTask(Task):
         frame = cell.frame
         assert frame is not None and self._obj is not None
         force = frame.truth.normal_force_n
-        touching = bool(np.all(force > 0.05))
+        touching = bool((force > 0.05).all())
         bottom = self._bottom_z_m()
         if bottom > self._support_z_m + self.LIFT_CLEARANCE_M and touching:
             self._lifted = True

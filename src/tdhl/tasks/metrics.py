@@ -104,12 +104,12 @@ class MetricsRecorder:
         contact force seen this tick, whether the object is being carried, the slip flag."""
         tau = np.asarray(torque_nm, dtype=float)
         qd = np.asarray(joint_velocity_rad_s, dtype=float)
-        if tau.shape != qd.shape or not (np.all(np.isfinite(tau)) and np.all(np.isfinite(qd))):
+        if tau.shape != qd.shape or not (np.isfinite(tau).all() and np.isfinite(qd).all()):
             raise ValueError(
                 "MetricsRecorder.tick needs finite torques and velocities of one shape"
             )
         self._ticks += 1
-        self._mech_j += float(np.sum(np.abs(tau * qd))) * self.dt_s
+        self._mech_j += float(np.abs(tau * qd).sum()) * self.dt_s
         if transporting:
             self._grip.append(float(grip_force_n))
         self._peak = max(self._peak, float(contact_force_n))
@@ -118,7 +118,7 @@ class MetricsRecorder:
         self._slipping = slipping
         if self._prev_qd is not None:
             acc = (qd - self._prev_qd) / self.dt_s
-            self._acc_sq += float(np.mean(acc * acc))
+            self._acc_sq += float((acc * acc).mean())
             self._acc_n += 1
         self._prev_qd = qd
 
