@@ -261,7 +261,7 @@ def lael_kinematics(
         qd_ff,
         stats,
     )
-    return np.clip(q_des, -_Q_LIMIT, _Q_LIMIT), qd_ff, float(stats[0]), float(stats[3])
+    return q_des.clip(-_Q_LIMIT, _Q_LIMIT), qd_ff, float(stats[0]), float(stats[3])
 
 
 def pose_from_xyz_rpy(xyz: Array, rpy: Array | tuple[float, float, float]) -> Array:

@@ -14,9 +14,12 @@ their ratio; the same three with ``_sphere`` for a 20 mm sphere (light contact: 
 ``loop_*`` the cost of one full control tick (LAEL, physics + suite, read, features) in free space.
 
 Keys (issue 4, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (control steps per
-wall second of the flat GraspPlace env, default disturbances, all sensors and features on) and
-``flat_env_physics_ratio`` (the fraction of that wall time spent in ``stepSimulation``, i.e.
-physics steps per wall second divided by bare physics steps per second on the same states).
+second of the flat GraspPlace env's own time — its ``step`` and ``reset`` calls, default
+disturbances, all sensors and features on), ``flat_env_physics_ratio`` (the fraction of that
+time spent in ``stepSimulation``, i.e. physics steps per env second divided by bare physics
+steps per second on the same states), ``flat_env_physics_ceiling_steps_per_s`` (the control
+rate a zero-overhead env would reach: bare physics rate / physics steps per control step) and
+``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates).
 
 Keys (issue 5, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
 ``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
@@ -187,6 +190,10 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         "flat_env_steps_per_s": round(flat["flat_env_steps_per_s"], 1),
         "flat_env_physics_ratio": round(flat["flat_env_physics_ratio"], 3),
         "flat_env_bare_physics_steps_per_s": round(flat["flat_env_bare_physics_steps_per_s"], 1),
+        "flat_env_physics_ceiling_steps_per_s": round(
+            flat["flat_env_physics_ceiling_steps_per_s"], 1
+        ),
+        "flat_env_driver_us_per_step": round(flat["flat_env_driver_us_per_step"], 1),
         **{k: round(v, 3) for k, v in latency.items()},
         **{k: round(v, 4) for k, v in tracking.items()},
         **{k: round(v, 3) for k, v in residual.items()},

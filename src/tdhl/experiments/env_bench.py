@@ -4,10 +4,15 @@
 The flat GraspPlace env (default disturbances: wind, obstacle, 20 dB sensor noise; every sensor
 and the features on) is driven by a simple scripted flat controller that reaches the object,
 closes, lifts, carries and opens, so the run mixes free-space motion and contact as a learner's
-rollouts do. ``flat_env_steps_per_s`` is control steps per wall second. For the ratio, the time
-spent inside ``stepSimulation`` is measured during the same run: physics steps per wall second of
-the whole env divided by physics steps per second of ``stepSimulation`` alone, on the very same
-states (so it is the fraction of the wall time that is physics; 1.0 would be zero overhead).
+rollouts do. The clock runs inside the env's own calls (``step`` and the ``reset`` after an
+episode ends); the driver's own time, which stands for the agent's, is reported apart
+(``flat_env_driver_us_per_step``). ``flat_env_steps_per_s`` is control steps per second of env
+time. For the ratio, the time spent inside ``stepSimulation`` is measured during the same run:
+physics steps per env second divided by physics steps per second of ``stepSimulation`` alone,
+on the very same states (so it is the fraction of the env's time that is physics; 1.0 would be
+zero overhead). ``flat_env_physics_ceiling_steps_per_s`` is the bare physics rate over the
+physics steps per control step: the control rate a zero-overhead env would reach on this
+machine.
 """
 
 from __future__ import annotations
@@ -65,21 +70,28 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
         obs, _ = env.reset(seed=seed)
         world.client.stepSimulation = timed_step
         t_ep = 0.0
-        wall0 = clock()
+        env_s = driver_s = 0.0
         for _ in range(steps):
-            obs, _, terminated, truncated, _ = env.step(_driver(obs, t_ep))
+            t0 = clock()
+            action = _driver(obs, t_ep)
+            t1 = clock()
+            obs, _, terminated, truncated, _ = env.step(action)
             t_ep += 0.01
             if terminated or truncated:
                 obs, _ = env.reset()
                 t_ep = 0.0
-        wall = clock() - wall0
+            env_s += clock() - t1
+            driver_s += t1 - t0
         physics_steps = calls[0]
     finally:
         world.client.stepSimulation = raw
         env.close()
+    bare = physics_steps / physics_s[0]
     return {
-        "flat_env_steps_per_s": steps / wall,
-        "flat_env_physics_ratio": physics_s[0] / wall,
+        "flat_env_steps_per_s": steps / env_s,
+        "flat_env_physics_ratio": physics_s[0] / env_s,
         "flat_env_physics_steps": physics_steps,
-        "flat_env_bare_physics_steps_per_s": physics_steps / physics_s[0],
+        "flat_env_bare_physics_steps_per_s": bare,
+        "flat_env_physics_ceiling_steps_per_s": bare * steps / physics_steps,
+        "flat_env_driver_us_per_step": 1e6 * driver_s / steps,
     }

@@ -230,6 +230,17 @@ class Robot:
             self._tcp_key = key
         return self._tcp.copy()
 
+    def tcp_position_yaw(self) -> tuple[tuple[float, float, float], float]:
+        """TCP position (m, world) and the yaw of its x axis about world z (rad): what the
+        proprioception needs, without building the 4×4 pose."""
+        if self._tcp_key == self.world.version:
+            t = self._tcp
+            return (float(t[0, 3]), float(t[1, 3]), float(t[2, 3])), math.atan2(t[1, 0], t[0, 0])
+        state = self._c.getLinkState(self.id, self.tcp_link, computeForwardKinematics=True)
+        m = self._c.getMatrixFromQuaternion(state[5])
+        x, y, z = state[4]
+        return (x, y, z), math.atan2(m[3], m[0])
+
     def tcp_velocity_world(self) -> Array:
         """Linear velocity of the TCP in the world frame (m/s)."""
         state = self._c.getLinkState(

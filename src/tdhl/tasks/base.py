@@ -488,13 +488,12 @@ class TaskCell:
     def proprio(self) -> NDArray[np.float32]:
         """Proprioception (see :data:`PROPRIO_DIM`)."""
         q, qd, _ = self.robot.joint_state(copy=False)
-        tcp = self.robot.tcp_pose_world()
-        yaw = math.atan2(tcp[1, 0], tcp[0, 0])
+        tcp_xyz, yaw = self.robot.tcp_position_yaw()
         out = np.concatenate(
             [
                 q,
                 qd,
-                tcp[:3, 3],
+                tcp_xyz,
                 [math.cos(yaw), math.sin(yaw)],
                 [
                     self.robot.opening_m() / (2 * FINGER_TRAVEL_M),

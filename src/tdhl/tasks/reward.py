@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 
 @dataclass(frozen=True)
@@ -48,9 +49,9 @@ ASSEMBLY_WEIGHTS = RewardWeights(0.4, 0.4, 0.2)
 """Weights for peg-in-hole assembly."""
 
 
-@dataclass(frozen=True)
-class RewardTerms:
-    """The pieces of one reward, kept for logging."""
+class RewardTerms(NamedTuple):
+    """The pieces of one reward, kept for logging (a named tuple: one is built per control
+    tick of a flat env)."""
 
     total: float
     high: float
