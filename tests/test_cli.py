@@ -37,6 +37,9 @@ def test_bench_prints_one_json_object() -> None:
     # Issue 4: the flat env's speed and its physics-time fraction (a fraction: in (0, 1)).
     assert result["flat_env_steps_per_s"] > 0
     assert 0.0 < result["flat_env_physics_ratio"] < 1.0
+    # Zero overhead would reach the ceiling; the env, with its overhead, stays below it.
+    assert result["flat_env_steps_per_s"] < result["flat_env_physics_ceiling_steps_per_s"]
+    assert result["flat_env_driver_us_per_step"] > 0
     # Issue 5: one tactile frame -> features -> fusion -> decision (ms); p99 >= p50.
     assert 0.0 < result["loop_latency_p50_ms"] <= result["loop_latency_p99_ms"]
     assert 0.0 < result["lael_tracking_error_mean_mm"] <= result["lael_tracking_error_p95_mm"]

@@ -144,3 +144,26 @@ def test_gripper_is_force_controlled(robot_world: tuple[World, Robot], force_n: 
     assert right == pytest.approx(force_n, rel=0.1)
     assert robot.measured_grip_force_n() == pytest.approx(force_n, rel=0.1)
     assert robot.opening_m() == pytest.approx(0.03, abs=1e-3)
+
+
+def test_cached_reads_follow_the_state(robot_world: tuple[World, Robot]) -> None:
+    """Finger states, joint states and the TCP pose are read once per simulation state: a
+    physics step or a re-pose (``reset``) must show in the next read, and the cheap
+    proprioception read of the TCP agrees with the full pose."""
+    world, robot = robot_world
+    pose = robot.tcp_pose_world()
+    pose[:3, 3] += 1.0  # callers get a copy: changing it must not reach the cache
+    xyz, yaw = robot.tcp_position_yaw()
+    full = robot.tcp_pose_world()
+    assert np.allclose(xyz, full[:3, 3], atol=0.0)
+    assert yaw == pytest.approx(math.atan2(full[1, 0], full[0, 0]), abs=1e-12)
+    q0, _, _ = robot.joint_state()
+    robot.reset(q=np.asarray(q0) + 0.05, opening_m=0.02)  # re-posed without a physics step
+    assert robot.opening_m() == pytest.approx(0.02, abs=1e-9)
+    assert np.allclose(robot.joint_state()[0], np.asarray(q0) + 0.05, atol=1e-9)
+    moved = robot.tcp_pose_world()
+    assert np.linalg.norm(moved[:3, 3] - full[:3, 3]) > 1e-3
+    assert robot.tcp_position_yaw()[0] == pytest.approx(tuple(moved[:3, 3]), abs=1e-12)
+    robot.grip(40.0, speed_m_s=0.10)
+    world.step(50)  # the fingers close: the next read must see the new state
+    assert robot.opening_m() < 0.02 - 1e-3

@@ -57,11 +57,22 @@ def test_quality_score_is_bounded_and_orders_outcomes() -> None:
                       tolerance_m=0.0, accel_rms_rad_s2=0.0)  # fmt: skip
 
 
-def test_recorder_rejects_non_finite_input() -> None:
+@pytest.mark.parametrize(
+    ("tau", "qd"),
+    [
+        (np.full(6, np.nan), np.zeros(6)),
+        (np.array([np.inf, 0, 0, 0, 0, 0]), np.zeros(6)),  # inf * 0: NaN power
+        (np.zeros(6), np.array([0, 0, -np.inf, 0, 0, 0])),
+        (np.ones(6), np.array([0, 0, 0, np.nan, 0, 0])),
+        (np.zeros(6), np.zeros(5)),  # shapes differ
+    ],
+)
+def test_recorder_rejects_non_finite_input(tau: np.ndarray, qd: np.ndarray) -> None:
     rec = MetricsRecorder(dt_s=0.01)
     with pytest.raises(ValueError, match="finite"):
-        rec.tick(np.full(6, np.nan), np.zeros(6), grip_force_n=0.0, contact_force_n=0.0,
+        rec.tick(tau, qd, grip_force_n=0.0, contact_force_n=0.0,
                  transporting=False, slipping=False)  # fmt: skip
+    assert rec.time_s == 0.0  # nothing was recorded
     with pytest.raises(ValueError, match="dt_s"):
         MetricsRecorder(dt_s=0.0)
 
