@@ -213,3 +213,29 @@ def test_ablation_figure_takes_a_full_success_row() -> None:
     pools = [("full", {"success": 100.0, "ci": (100 * lo, 100 * hi * (1 - 1e-15))})]
     fig = _ablation_figure(pools, "t")  # matplotlib refuses negative error bars
     assert fig is not None
+
+
+def test_read_curve_types_rows_and_names_bad_files(tmp_path: Path) -> None:
+    """One reader for the trainers' curve.csv (train --resume) and the report's figures."""
+    from tdhl.experiments.train import _csv, read_curve
+
+    rows = [
+        {"episode": 1, "low_level_steps": 300, "wall_s": 1.5, "reward": -2.25, "success": 0},
+        {"episode": 2, "low_level_steps": 650, "wall_s": 3.0, "reward": 4.5, "success": 1},
+    ]
+    path = tmp_path / "curve.csv"
+    path.write_text(_csv(rows))
+    back = read_curve(path)
+    assert back == rows
+    assert isinstance(back[1]["low_level_steps"], int) and isinstance(back[0]["reward"], float)
+    assert read_curve(tmp_path / "none.csv", missing_ok=True) == []
+    (tmp_path / "empty.csv").write_text(_csv([]))  # saved before the first episode ended
+    assert read_curve(tmp_path / "empty.csv") == []
+    with pytest.raises(FileNotFoundError, match=r"none\.csv"):
+        read_curve(tmp_path / "none.csv")
+    path.write_text("episode,reward\n1,0.5\n")
+    with pytest.raises(ValueError, match="low_level_steps"):
+        read_curve(path)
+    path.write_text(_csv(rows) + "3,x,1.0,0.0,0\n")
+    with pytest.raises(ValueError, match="line 4"):
+        read_curve(path)

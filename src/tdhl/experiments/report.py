@@ -164,23 +164,18 @@ def _png(fig: Any) -> bytes:
     return buf.getvalue()
 
 
-def _read_curve(path: Path) -> list[dict[str, float]]:
-    with path.open() as fh:
-        return [
-            {k: float(v) for k, v in r.items() if v not in ("", None)} for r in csv.DictReader(fh)
-        ]
-
-
 def _curves(body: dict[str, Any], root: Path) -> dict[tuple[str, str], list[list[dict[str, Any]]]]:
     """(task, row) → one training curve per seed: the train cells' ``curve.csv``, or (demo)
     the curves shipped beside the policies."""
+    from tdhl.experiments.train import read_curve
+
     out: dict[tuple[str, str], list[list[dict[str, Any]]]] = defaultdict(list)
     for t in body["train"]:
         path = root / "cells" / t["key"] / "run" / "curve.csv"
         if path.exists():
-            out[(t["cell"]["task"], t["cell"]["row"])].append(_read_curve(path))
+            out[(t["cell"]["task"], t["cell"]["row"])].append(read_curve(path))
     for shipped in body.get("curves", []):
-        out[(shipped["task"], shipped["row"])].append(_read_curve(Path(shipped["path"])))
+        out[(shipped["task"], shipped["row"])].append(read_curve(Path(shipped["path"])))
     return out
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -230,20 +231,44 @@ def _progress_bar(config: TrainConfig, start: int) -> Any:
     )
 
 
-def _read_curve(path: Path) -> list[dict[str, Any]]:
-    if not path.exists():
-        return []
-    with path.open() as fh:
-        return [
-            {
-                "episode": int(r["episode"]),
-                "low_level_steps": int(r["low_level_steps"]),
-                "wall_s": float(r["wall_s"]),
-                "reward": float(r["reward"]),
-                "success": int(r["success"]),
-            }
-            for r in csv.DictReader(fh)
-        ]
+CURVE_FIELDS = ("episode", "low_level_steps", "wall_s", "reward", "success")
+"""The columns of ``curve.csv`` (every trainer writes these, one row per episode)."""
+
+
+def read_curve(path: str | os.PathLike[str], missing_ok: bool = False) -> list[dict[str, Any]]:
+    """The rows of a ``curve.csv`` (the trainers' and the shipped policies' ``.curve.csv``),
+    typed: episode, low_level_steps and success ints, wall_s and reward floats. An empty file
+    (saved before the first episode ended) is an empty curve; so is a missing one with
+    ``missing_ok``, else it is an error naming the file, as are a header without one of
+    :data:`CURVE_FIELDS` and a value that is not a number (line named)."""
+    p = Path(path)
+    if not p.exists():
+        if missing_ok:
+            return []
+        raise FileNotFoundError(f"training curve {p} does not exist")
+    out: list[dict[str, Any]] = []
+    with p.open() as fh:
+        reader = csv.DictReader(fh)
+        if reader.fieldnames is None:  # written before the first episode ended: no rows yet
+            return out
+        missing = [f for f in CURVE_FIELDS if f not in reader.fieldnames]
+        if missing:
+            raise ValueError(f"{p}: training curve lacks the column(s) {', '.join(missing)}")
+        for line, r in enumerate(reader, start=2):
+            try:
+                out.append(
+                    {
+                        "episode": int(r["episode"]),
+                        "low_level_steps": int(r["low_level_steps"]),
+                        "wall_s": float(r["wall_s"]),
+                        "reward": float(r["reward"]),
+                        "success": int(r["success"]),
+                    }
+                )
+            except (TypeError, ValueError):
+                bad = {k: r.get(k) for k in CURVE_FIELDS}
+                raise ValueError(f"{p}, line {line}: not a curve row: {bad}") from None
+    return out
 
 
 def _train_flat(config: TrainConfig) -> dict[str, Any]:
@@ -285,7 +310,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
         else:
             agent = FlatBaselineAgent(config.algo, env, agent_config, seed=config.seed)
         out.mkdir(parents=True, exist_ok=True)
-        curve = _read_curve(out / "curve.csv") if config.resume else []
+        curve = read_curve(out / "curve.csv", missing_ok=True) if config.resume else []
         wall_offset = curve[-1]["wall_s"] if curve else 0.0
         writer = _tensorboard(out / "tb", purge_step=len(curve))
         bar = _progress_bar(config, int(agent.model.num_timesteps))
