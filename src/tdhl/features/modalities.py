@@ -585,8 +585,10 @@ class TactileFeatureExtractor:
         self._state.fill(0.0)
         self._n_updates = 0
 
-    def update(self, frame: TactileFrame) -> ModalFeatures:
-        """Consume one control tick's frame and return that tick's features."""
+    def update_vector(self, frame: TactileFrame) -> Vec32:
+        """Consume one control tick's frame; that tick's ``F = [F_p, F_t, F_T]`` as one new
+        float32 vector (what :meth:`ModalFeatures.as_vector` of :meth:`update` gives, without
+        splitting and joining it again)."""
         p = self.n_pads
         k = self.config.samples_per_tick
         pressure, film, vib, temp = frame.pressure, frame.film, frame.vibration, frame.temperature
@@ -599,7 +601,12 @@ class TactileFeatureExtractor:
             )
         if temp.shape != (p,):
             raise ValueError(f"frame.temperature must be ({p},), got {temp.shape}")
-        v = self._compute(frame).astype(np.float32)
+        v: Vec32 = self._compute(frame).astype(np.float32)
+        return v
+
+    def update(self, frame: TactileFrame) -> ModalFeatures:
+        """Consume one control tick's frame and return that tick's features."""
+        v = self.update_vector(frame)
         s_p, s_t, s_tt = self._slices
         return ModalFeatures(pressure=v[s_p], texture=v[s_t], temperature=v[s_tt])
 

@@ -445,10 +445,10 @@ class TaskCell:
         self.controller.step()
         frame = self.suite.read(self.world)
         self.frame = frame
-        vec = self.features.update(frame).as_vector()
+        vec = self.features.update_vector(frame)  # a new float32 vector every tick
         if not np.isfinite(vec).all():
             vec = np.nan_to_num(vec, nan=0.0, posinf=1e6, neginf=-1e6)
-        self.tactile = vec.astype(np.float32)
+        self.tactile = vec
         # Touch memory: the features of the latest tick on which both arrays sensed a load (the
         # sensor's own reading, not ground truth), so a decision after a probe still sees it.
         if float(frame.pressure[0].sum()) > self.TOUCH_N and float(frame.pressure[1].sum()) > (
