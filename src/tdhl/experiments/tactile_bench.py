@@ -404,6 +404,7 @@ def tactile_tick_timings(
             hook(world)
             step()
             world._step_count += 1
+            world._version += 1
         suite.read()
         tactile, physics = [], []
         for _ in range(ticks):
@@ -415,6 +416,7 @@ def tactile_tick_timings(
                 step()
                 t2 = time.perf_counter()
                 world._step_count += 1  # the hook reads the clock like World.step would
+                world._version += 1
                 sense += t1 - t0
                 sim += t2 - t1
             t0 = time.perf_counter()
@@ -577,6 +579,7 @@ def control_loop_timings(quick: bool = False) -> dict[str, float]:
                 step()
                 e = time.perf_counter()
                 world._step_count += 1  # the hooks read the clock like World.step would
+                world._version += 1  # and state caches (joints, fingers, TCP) key on this
                 sens += b - a
                 lael += c - b
                 phys += e - c
