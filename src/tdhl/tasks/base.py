@@ -67,9 +67,9 @@ measured grip force, commanded grip force, time fraction."""
 
 WORKSPACE_LO_M = (0.25, -0.45, TABLE_TOP_Z_M + 0.005)
 WORKSPACE_HI_M = (0.80, 0.45, 0.50)
+"""Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
 _WORKSPACE_LO = np.array(WORKSPACE_LO_M)
 _WORKSPACE_HI = np.array(WORKSPACE_HI_M)
-"""Box the TCP target is kept in (world, m): inside the UR5e's comfortable reach."""
 
 
 SURFACES = ("auto", "flat", "slope")
