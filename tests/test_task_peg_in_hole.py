@@ -197,3 +197,23 @@ def test_flat_env_passes_gymnasium_checker() -> None:
                 break
     finally:
         env.close()
+
+
+def test_flat_release_is_a_drop_not_an_insertion() -> None:
+    """A flat agent has no regrasp: letting go of the peg ends the episode as a drop within a
+    few ticks (a peg let go above the hole that falls in must not count as inserted)."""
+    env = FlatEnv("peg_in_hole", disturbance="none")
+    try:
+        env.reset(seed=0)
+        for _ in range(20):  # holding it with a light grip: no drop
+            _, _, terminated, _, info = env.step(np.array([0, 0, 0, 0, 0.1], np.float32))
+            assert not terminated, info.get("reason")
+        ticks = 0
+        while not terminated and ticks < 40:  # open the gripper
+            _, _, terminated, _, info = env.step(np.array([0, 0, 0, 0, -1.0], np.float32))
+            ticks += 1
+        assert terminated and not info["success"]
+        assert info["reason"] == "dropped"
+        assert ticks <= PegInHoleTask.DROP_TICKS + 10
+    finally:
+        env.close()

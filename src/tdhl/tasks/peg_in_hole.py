@@ -53,7 +53,9 @@ forces (a wall pushing the peg sideways) instead.
 Success (judged from ground truth, the task's job): the peg's bottom-face centre at least 20 mm
 below the fixture top within ``settings.timeout_s``, the peak contact force (pads, from the
 suite's labelled truth, and peg–fixture, from PyBullet contacts at every physics step) never above
-50 N, the peg never dropped.
+50 N, the peg never dropped. In the flat env the peg must be in the hand (both pads touching it)
+when it reaches the depth, and no pad touching it for a few ticks is a drop: a peg let go above
+the hole that falls in is not an insertion.
 
 Progress potential (for r_S): insertion depth / 20 mm, clipped to [0, 1].
 """
@@ -682,6 +684,7 @@ class PegInHoleTask(Task):
         self._info = {}
         self._dropped = False
         self._untouched_ticks = 0
+        self._flat_untouched_ticks = 0
         self._grasp_armed = True
         self._options_run = 0
         self._flat_ticks = 0
@@ -1383,8 +1386,22 @@ class PegInHoleTask(Task):
         return 0.0 if self._done else self._potential()
 
     def _flat_judge(self) -> None:
-        """Flat episodes succeed the moment the peg is deep enough (ground truth)."""
-        if self._depth_m() >= self.config.success_depth_m:
+        """Flat episodes succeed the moment the peg is deep enough while both pads still hold
+        it (ground truth). The peg starts in the hand and a flat agent has no regrasp, so no pad
+        touching it for :attr:`DROP_TICKS` ticks — the gripper opened, or it slipped out — is a
+        drop: a peg let go above the hole that falls in is not an insertion (DESIGN §5: "peg
+        not dropped"; before this rule a random flat policy "inserted" 3 of 30 pegs that way)."""
+        force = self._cell.frame.truth.normal_force_n if self._cell.frame is not None else None
+        touching = force is not None and bool((force > 0.05).any())
+        self._flat_untouched_ticks = 0 if touching else self._flat_untouched_ticks + 1
+        if self._flat_untouched_ticks >= self.DROP_TICKS:
+            self._dropped = True
+            self._finish("dropped")
+        elif (
+            force is not None
+            and bool((force > 0.05).all())
+            and self._depth_m() >= self.config.success_depth_m
+        ):
             self._finish(None)
 
 
