@@ -22,7 +22,7 @@ dqn:
   - 0
   steps: 20000
   task: peg_in_hole
-  validation_return: -7.6867
+  validation_return: -1.2794
   validation_success_rate: 0.0
 hlrl:
   date: '2026-12-14'
