@@ -72,3 +72,22 @@ def cap_threads(n: int = 1) -> None:
         torch.set_num_threads(n)
     except ImportError:  # pragma: no cover - torch is a dependency, but keep sim usable without
         pass
+
+
+def die_with_parent() -> None:
+    """Make this (worker) process receive SIGTERM when its parent dies (Linux; a no-op
+    elsewhere). A pool initializer: a ``tdhl reproduce`` / ``tune`` / ``eval`` killed with
+    SIGTERM or SIGKILL would otherwise leave its spawned workers running their cells."""
+    import ctypes
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - no prctl: keep the default
+        return
+    if os.getppid() == 1:  # the parent died before the call: nobody would signal us
+        os._exit(1)  # pragma: no cover

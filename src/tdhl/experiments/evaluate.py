@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from tdhl.util import cap_threads
+from tdhl.util import cap_threads, die_with_parent
 
 SEED_STRIDE = 1_000_003
 
@@ -210,7 +210,7 @@ def evaluate(
     else:
         chunks = [(config, indices[k::n_workers]) for k in range(n_workers)]
         ctx = mp.get_context("spawn")
-        with ctx.Pool(n_workers) as pool:
+        with ctx.Pool(n_workers, initializer=die_with_parent) as pool:
             parts = pool.map(_run_chunk, chunks)
         records = sorted((r for part in parts for r in part), key=lambda r: int(r["trial"]))
     out = summarise(config, records, time.perf_counter() - wall0)

@@ -36,7 +36,7 @@ from typing import Any
 import yaml
 
 from tdhl.agents.registry import FLAT_ALGOS, base_config
-from tdhl.util import atomic_write_json, lists_to_tuples
+from tdhl.util import atomic_write_json, die_with_parent, lists_to_tuples
 
 
 @dataclass(frozen=True)
@@ -522,7 +522,9 @@ def _run_all(
     if todo and workers > 1:
         # Longest first, so the pool's last minutes are not one long cell beside an idle core.
         todo.sort(key=lambda i: -_expected_cost(cells[i]))
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        with ProcessPoolExecutor(
+            workers, mp_context=mp.get_context("spawn"), initializer=die_with_parent
+        ) as pool:
             futures = {pool.submit(fn, cells[i], root): i for i in todo}
             for fut in as_completed(futures):
                 i = futures[fut]

@@ -61,7 +61,7 @@ from tdhl.agents.tdhl.rollout import (
 )
 from tdhl.features.modalities import feature_index
 from tdhl.tasks.reward import RewardWeights
-from tdhl.util import atomic_write_bytes, cast_floats
+from tdhl.util import atomic_write_bytes, cast_floats, die_with_parent
 
 TRAIN_SEED_OFFSET = 1 << 40
 """Training episodes reset with seeds above this, so they never coincide with evaluation trials
@@ -309,7 +309,7 @@ class TDHLAgent:
         if self.workers > 1:
             if self.env_fn is None:
                 raise ValueError("workers > 1 needs env_fn (or an env made by gymnasium.make)")
-            pool = mp.get_context("spawn").Pool(self.workers)
+            pool = mp.get_context("spawn").Pool(self.workers, initializer=die_with_parent)
         try:
             while self.progress.low_level_steps < total_steps:
                 wall0 = time.perf_counter()
