@@ -668,8 +668,8 @@ class Task(ABC):
         cell = self.cell
         before = self._flat_potential()
         cell.flat_command(action)
+        self._flat_ticks += 1  # counted first: the tick's listeners know it is a flat episode
         cell.tick()
-        self._flat_ticks += 1
         if self._flat_ticks % 10 == 0:
             self._refresh_estimate()
         try:

@@ -684,7 +684,6 @@ class PegInHoleTask(Task):
         self._info = {}
         self._dropped = False
         self._untouched_ticks = 0
-        self._flat_untouched_ticks = 0
         self._grasp_armed = True
         self._options_run = 0
         self._flat_ticks = 0
@@ -842,8 +841,11 @@ class PegInHoleTask(Task):
         holding = cell.robot.gripper_closing
         # Dropped: the gripper is closed on the peg (it had touched since the last close
         # command) yet no pad has touched it for a few ticks — one tick without contact is a
-        # solver transient, and a regrasp's closing fingers have not reached it yet.
-        if not holding:
+        # solver transient, and a regrasp's closing fingers have not reached it yet. A flat
+        # episode has no regrasp: there an open gripper does not disarm the check, so letting
+        # go of the peg is a drop too (a peg let go above the hole that falls in is no
+        # insertion; before this rule a random flat policy "inserted" 3 of 30 pegs that way).
+        if not holding and self._flat_ticks == 0:
             self._grasp_armed = False
         elif touching:
             self._grasp_armed = True
@@ -1387,21 +1389,10 @@ class PegInHoleTask(Task):
 
     def _flat_judge(self) -> None:
         """Flat episodes succeed the moment the peg is deep enough while both pads still hold
-        it (ground truth). The peg starts in the hand and a flat agent has no regrasp, so no pad
-        touching it for :attr:`DROP_TICKS` ticks — the gripper opened, or it slipped out — is a
-        drop: a peg let go above the hole that falls in is not an insertion (DESIGN §5: "peg
-        not dropped"; before this rule a random flat policy "inserted" 3 of 30 pegs that way)."""
-        force = self._cell.frame.truth.normal_force_n if self._cell.frame is not None else None
-        touching = force is not None and bool((force > 0.05).any())
-        self._flat_untouched_ticks = 0 if touching else self._flat_untouched_ticks + 1
-        if self._flat_untouched_ticks >= self.DROP_TICKS:
-            self._dropped = True
-            self._finish("dropped")
-        elif (
-            force is not None
-            and bool((force > 0.05).all())
-            and self._depth_m() >= self.config.success_depth_m
-        ):
+        it (ground truth; letting go of it is a drop, see :meth:`_on_tick`)."""
+        frame = self._cell.frame
+        held = frame is not None and bool((frame.truth.normal_force_n > 0.05).all())
+        if held and self._depth_m() >= self.config.success_depth_m:
             self._finish(None)
 
 
