@@ -599,6 +599,17 @@ class Task(ABC):
     _info: dict[str, Any]
     _options_run: int = 0
     _flat_ticks: int = 0
+    _estimate_memo: tuple[object, tuple[float, ...], NDArray[np.float32]] | None = None
+
+    def _memo_estimate(
+        self, est: object, extra: tuple[float, ...], build: Callable[[], NDArray[np.float32]]
+    ) -> NDArray[np.float32]:
+        """A copy of ``build()``, rebuilt only when the vision estimate object ``est`` or the
+        ``extra`` values change (a new estimate comes every 10 ticks in flat control)."""
+        memo = self._estimate_memo
+        if memo is None or memo[0] is not est or memo[1] != extra:
+            memo = self._estimate_memo = (est, extra, build())
+        return memo[2].copy()
 
     def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
         """Run option ``name``; (event, r_high). Raise :class:`OptionAbort` to end the episode."""

@@ -33,7 +33,7 @@ from tdhl.control.lael import CartesianController
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
-from tdhl.sim.estimate import TILT_EPS_COS, PoseEstimate, PoseEstimator, geometry_class
+from tdhl.sim.estimate import TILT_EPS_COS, PoseEstimator, geometry_class
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import (
     SLOPE_FRICTION,
@@ -468,8 +468,6 @@ class GraspPlaceTask(Task):
         self._support_z_m = TABLE_TOP_Z_M
         self.metrics = MetricsRecorder(dt_s=self._cell.dt_s)
         self._obj: SpawnedObject | None = None
-        self._estimate_vec: tuple[PoseEstimate, tuple[float, float], NDArray[np.float32]] | None
-        self._estimate_vec = None
         self._phase = "pick"
         self._done = False
         self._info: dict[str, Any] = {}
@@ -577,17 +575,16 @@ class GraspPlaceTask(Task):
 
     def estimate(self) -> NDArray[np.float32]:
         est = self._estimate
-        cached = self._estimate_vec
-        # The vector changes only with a new estimate (every 10 ticks in flat control).
-        if cached is not None and cached[0] is est and cached[1] == self.target_xy:
-            return cached[2].copy()
-        geo = np.zeros(len(GEOMETRY_CLASSES))
-        if est.geometry in GEOMETRY_CLASSES:
-            geo[GEOMETRY_CLASSES.index(est.geometry)] = 1.0
-        out = np.concatenate([est.as_vector(), self.target_xy, geo])
-        vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
-        self._estimate_vec = (est, self.target_xy, vec)
-        return vec.copy()
+
+        def build() -> NDArray[np.float32]:
+            geo = np.zeros(len(GEOMETRY_CLASSES))
+            if est.geometry in GEOMETRY_CLASSES:
+                geo[GEOMETRY_CLASSES.index(est.geometry)] = 1.0
+            out = np.concatenate([est.as_vector(), self.target_xy, geo])
+            vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
+            return vec
+
+        return self._memo_estimate(est, self.target_xy, build)
 
     @property
     def probes_done(self) -> int:

@@ -389,8 +389,6 @@ class SlipperyVibrationTask(Task):
         cfg = self.config
         self._cell = TaskCell(self.settings, self.default_object_set)
         cell = self._cell
-        self._estimate_vec: tuple[PoseEstimate, tuple[float, float], NDArray[np.float32]] | None
-        self._estimate_vec = None
         # The task object is a ball: the set's first one-part sphere (a ``stress`` level keeps
         # the glass ball — the stress objects are not balls).
         spheres = [s for s in cell.specs if len(s.parts) == 1 and s.parts[0].shape == "sphere"]
@@ -577,14 +575,13 @@ class SlipperyVibrationTask(Task):
 
     def estimate(self) -> NDArray[np.float32]:
         est = self._estimate
-        cached = self._estimate_vec
-        # The vector changes only with a new estimate (every 10 ticks in flat control).
-        if cached is not None and cached[0] is est and cached[1] == self.cup_xy_estimate:
-            return cached[2].copy()
-        out = np.concatenate([est.as_vector(), self.cup_xy_estimate])
-        vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
-        self._estimate_vec = (est, self.cup_xy_estimate, vec)
-        return vec.copy()
+
+        def build() -> NDArray[np.float32]:
+            out = np.concatenate([est.as_vector(), self.cup_xy_estimate])
+            vec: NDArray[np.float32] = np.nan_to_num(out, nan=0.0).astype(np.float32)
+            return vec
+
+        return self._memo_estimate(est, self.cup_xy_estimate, build)
 
     def done(self) -> bool:
         return self._done
