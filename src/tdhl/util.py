@@ -79,6 +79,7 @@ def die_with_parent() -> None:
     elsewhere). A pool initializer: a ``tdhl reproduce`` / ``tune`` / ``eval`` killed with
     SIGTERM or SIGKILL would otherwise leave its spawned workers running their cells."""
     import ctypes
+    import multiprocessing
     import signal
     import sys
 
@@ -89,5 +90,6 @@ def die_with_parent() -> None:
         libc.prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
     except (OSError, AttributeError):  # pragma: no cover - no prctl: keep the default
         return
-    if os.getppid() == 1:  # the parent died before the call: nobody would signal us
+    parent = multiprocessing.parent_process()
+    if parent is not None and os.getppid() != parent.pid:  # it died before the call
         os._exit(1)  # pragma: no cover

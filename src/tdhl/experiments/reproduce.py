@@ -75,8 +75,6 @@ ROWS: tuple[Row, ...] = (
 """Every row the paper compares. The SOTA-inspired rows (Table 5) are re-implementations of each
 method's central idea (:mod:`tdhl.agents.sota`), not the published systems."""
 
-FLAT = FLAT_ALGOS
-
 
 @dataclass(frozen=True)
 class Preset:
@@ -289,7 +287,7 @@ def row_slug(name: str) -> str:
 
 def shipped_name(row: Row, task: str) -> str:
     """File name of ``row``'s shipped policy for ``task``."""
-    return f"{row_slug(row.name)}_{task}.{'zip' if row.algo in FLAT else 'pt'}"
+    return f"{row_slug(row.name)}_{task}.{'zip' if row.algo in FLAT_ALGOS else 'pt'}"
 
 
 def policies_dir() -> Path:
@@ -345,7 +343,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                 if row.trained and preset.shipped is not None:
                     checkpoint = f"{preset.shipped}/{shipped_name(row, task)}"
                 elif row.trained:
-                    flat = row.algo in FLAT
+                    flat = row.algo in FLAT_ALGOS
                     extra = preset.flat_overrides if flat else preset.option_overrides
                     if row.algo == "hlrl":  # Traditional HL-RL has no feature-weight phase
                         extra = tuple(kv for kv in extra if kv[0] != "feature_episodes")
@@ -429,7 +427,7 @@ def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
         result: dict[str, Any] = json.loads(done.read_text())
         return result
     run = folder / "run"
-    ckpt = run / ("checkpoint.zip" if cell.algo in FLAT else "checkpoint.pt")
+    ckpt = run / ("checkpoint.zip" if cell.algo in FLAT_ALGOS else "checkpoint.pt")
     summary = train(
         TrainConfig(
             algo=cell.algo,
@@ -458,7 +456,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         return result
     checkpoint = None
     if cell.train_key is not None:
-        name = "policy.zip" if cell.algo in FLAT else "policy.pt"
+        name = "policy.zip" if cell.algo in FLAT_ALGOS else "policy.pt"
         checkpoint = str(Path(root) / "cells" / cell.train_key / "run" / name)
     elif cell.checkpoint is not None:
         path = policies_dir() / cell.checkpoint
@@ -504,7 +502,7 @@ def _expected_cost(cell: Any) -> float:
     """A rough relative cost of a cell for scheduling: training ticks, or evaluation episodes —
     a flat agent's ×3 (its failures run to the time limit, at a slower tick)."""
     work = float(cell.steps if isinstance(cell, TrainCell) else cell.trials)
-    return work * (3.0 if cell.algo in FLAT else 1.0)
+    return work * (3.0 if cell.algo in FLAT_ALGOS else 1.0)
 
 
 def _run_all(
@@ -689,7 +687,7 @@ def ship_policies(preset: Preset, out: str, dest: str, rows: Sequence[Row] = ROW
     manifest = []
     for cell in plan(preset, rows).train:
         run = root / "cells" / cell.key / "run"
-        flat = cell.algo in FLAT
+        flat = cell.algo in FLAT_ALGOS
         src = run / ("policy.zip" if flat else "policy.pt")
         if not (root / "cells" / cell.key / "result.json").is_file() or not src.is_file():
             raise FileNotFoundError(f"{src}: the run of cell {cell.key} is not finished")

@@ -231,7 +231,14 @@ def _progress_bar(config: TrainConfig, start: int) -> Any:
     )
 
 
-CURVE_FIELDS = ("episode", "low_level_steps", "wall_s", "reward", "success")
+_CURVE_TYPES: dict[str, type] = {
+    "episode": int,
+    "low_level_steps": int,
+    "wall_s": float,
+    "reward": float,
+    "success": int,
+}
+CURVE_FIELDS = tuple(_CURVE_TYPES)
 """The columns of ``curve.csv`` (every trainer writes these, one row per episode)."""
 
 
@@ -256,15 +263,7 @@ def read_curve(path: str | os.PathLike[str], missing_ok: bool = False) -> list[d
             raise ValueError(f"{p}: training curve lacks the column(s) {', '.join(missing)}")
         for line, r in enumerate(reader, start=2):
             try:
-                out.append(
-                    {
-                        "episode": int(r["episode"]),
-                        "low_level_steps": int(r["low_level_steps"]),
-                        "wall_s": float(r["wall_s"]),
-                        "reward": float(r["reward"]),
-                        "success": int(r["success"]),
-                    }
-                )
+                out.append({k: cast(r[k]) for k, cast in _CURVE_TYPES.items()})
             except (TypeError, ValueError):
                 bad = {k: r.get(k) for k in CURVE_FIELDS}
                 raise ValueError(f"{p}, line {line}: not a curve row: {bad}") from None
