@@ -3,32 +3,41 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
 
-.PHONY: setup demo quick test test-fast lint bench clean
+.PHONY: setup setup-dev demo quick test test-fast lint bench clean
 
+# What the program needs (no test tools, no Ray): enough for `make demo`.
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
+
+# The dev tools and Ray on top, for `make test` / `make lint` (CI).
+$(DEV_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(DEV_STAMP)
 
 setup: $(STAMP)
 
+setup-dev: $(DEV_STAMP)
+
 # The main job: evaluate the shipped policies of every algorithm on every task, write the report.
 demo: $(STAMP)
-	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset demo --out runs/demo
+	OMP_NUM_THREADS=1 $(BIN)/tdhl demo --out runs/demo
 
 # Retrain every algorithm at the quick budget and ship their policies for `make demo` (~50 min).
 quick: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/tdhl reproduce --preset quick --out runs/quick \
 		--ship-policies src/tdhl/assets/policies/quick
 
-test: $(STAMP)
+test: $(DEV_STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q
 
-test-fast: $(STAMP)
+test-fast: $(DEV_STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest -q -m "not slow"
 
-lint: $(STAMP)
+lint: $(DEV_STAMP)
 	$(BIN)/ruff check src tests
 	$(BIN)/mypy
 

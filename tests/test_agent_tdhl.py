@@ -66,6 +66,42 @@ def test_gae_matches_hand_computation() -> None:
     np.testing.assert_allclose(ret[0], returns, rtol=1e-6)
 
 
+def test_gae_bootstraps_a_cut_episode_from_the_value_of_its_last_observation() -> None:
+    rewards = np.array([[1.0, 2.0], [1.0, 2.0]], np.float32)
+    values = np.array([[0.5, 0.2], [0.5, 0.2]], np.float32)
+    valid = np.ones((2, 2), np.float32)
+    bootstrap = np.array([0.0, 3.0], np.float32)  # episode 0 terminated, episode 1 was cut
+    adv, ret = _gae(rewards, values, valid, gamma=0.9, lam=1.0, bootstrap=bootstrap)
+    np.testing.assert_allclose(ret[0], [1.0 + 0.9 * 2.0, 2.0], rtol=1e-6)
+    np.testing.assert_allclose(ret[1], [1.0 + 0.9 * (2.0 + 0.9 * 3.0), 2.0 + 0.9 * 3.0], rtol=1e-6)
+    np.testing.assert_allclose(adv, ret - values, rtol=1e-6)
+
+
+def test_a_cut_episode_keeps_its_last_observation_for_the_bootstrap() -> None:
+    from tdhl.agents.tdhl.rollout import run_episode
+
+    env = FakeOptionEnv()
+    cut_cfg = TDHLConfig(**SMALL, max_decisions=1)
+    agent = TDHLAgent(env, cut_cfg, seed=0)
+    # One decision allowed: a probe first is cut there, a blind guess ends the episode.
+    trajs = [run_episode(env, agent.policy(), i, i, 0.5, cut_cfg, (i,)) for i in range(12)]
+    cut = next(t for t in trajs if t.truncated)
+    ended = next(t for t in trajs if not t.truncated)
+    assert cut.length == 1 and cut.final_tactile is not None and cut.final_state is not None
+    assert ended.final_tactile is None and ended.final_state is None
+    boot = agent._bootstrap_values(
+        [cut, ended],
+        agent.tactile_norm(np.stack([cut.tactile[0], ended.tactile[0]]))[:, None, :],
+        agent.state_norm(np.stack([cut.state[0], ended.state[0]]))[:, None, :],
+    )
+    assert boot[1] == 0.0 and boot[0] != 0.0
+    with torch.no_grad():  # the critic on [decision, last observation]
+        seq_t = agent.tactile_norm(np.stack([cut.tactile[0], cut.final_tactile]))[None]
+        seq_s = agent.state_norm(np.stack([cut.state[0], cut.final_state]))[None]
+        _, v, _, _ = agent.net(torch.from_numpy(seq_t), torch.from_numpy(seq_s))
+    assert boot[0] == pytest.approx(float(v[0, 1]), rel=1e-6)
+
+
 def test_learns_to_probe_then_choose_from_touch() -> None:
     env = FakeOptionEnv()
     cfg = TDHLConfig(
@@ -275,3 +311,43 @@ def replace_config(cfg: TDHLConfig) -> TDHLConfig:
     from dataclasses import replace
 
     return replace(cfg, batch_size=16, round_episodes=8, d_model=8, lstm_hidden=8)
+
+
+def test_a_checkpointed_trajectory_keeps_its_bootstrap_observation() -> None:
+    """A cut episode waiting in the buffer at a checkpoint resumes with the observation its
+    return bootstraps from (else a resumed run would differ from an uninterrupted one)."""
+    import numpy as np
+
+    from tdhl.agents.tdhl.agent import _traj_from_dict, _traj_to_dict
+    from tdhl.agents.tdhl.rollout import Trajectory
+
+    rng = np.random.default_rng(0)
+    t_len, d, s, n = 3, 5, 4, 6
+
+    def make(cut: bool) -> Trajectory:
+        return Trajectory(
+            index=7,
+            tactile=rng.normal(size=(t_len, d)).astype(np.float32),
+            state=rng.normal(size=(t_len, s)).astype(np.float32),
+            mask=np.ones((t_len, n), dtype=bool),
+            action=np.arange(t_len, dtype=np.int64),
+            logp=np.zeros(t_len, np.float32),
+            epsilon=np.full(t_len, 0.1, np.float32),
+            terms=np.zeros((t_len, 4), np.float32),
+            ticks=np.full(t_len, 50, np.int64),
+            success=False,
+            truncated=cut,
+            reason="timeout" if cut else "crushed",
+            env_return=-1.5,
+            options=["a", "b", "c"],
+            final_tactile=rng.normal(size=d).astype(np.float32) if cut else None,
+            final_state=rng.normal(size=s).astype(np.float32) if cut else None,
+        )
+
+    cut = make(True)
+    back = _traj_from_dict(_traj_to_dict(cut))
+    assert back.final_tactile is not None and back.final_state is not None
+    assert np.array_equal(back.final_tactile, cut.final_tactile)  # type: ignore[arg-type]
+    assert np.array_equal(back.final_state, cut.final_state)  # type: ignore[arg-type]
+    whole = _traj_from_dict(_traj_to_dict(make(False)))
+    assert whole.final_tactile is None and whole.final_state is None

@@ -484,7 +484,11 @@ def test_malformed_object_raises_naming_file_object_field(
         ("    density: 7850\n", "", r"material 'steel': field 'density': missing"),
         ("    class: metal\n", "", r"material 'steel': field 'class': missing"),
         ("class: metal", "class: unobtainium", r"material 'steel': field 'class': unknown"),
-        ("density: 7850", "density: 0", r"material 'steel': field 'density': must be > 0"),
+        (
+            "density: 7850",
+            "density: 0",
+            r"material 'steel': field 'density': must be in \[10, 22600\] kg/m\^3, got 0",
+        ),
         ("density: 7850", "density: heavy", r"material 'steel': field 'density': must be a number"),
         ("density: 7850", "density: .inf", r"material 'steel': field 'density': must be a finite"),
         ("density: 7850", "densty: 7850", r"material 'steel': field 'densty': unknown key"),

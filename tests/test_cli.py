@@ -18,6 +18,48 @@ def _tdhl(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+def test_help_of_the_command_and_every_subcommand_exits_0() -> None:
+    from tdhl.cli import build_parser
+
+    top = _tdhl("--help")
+    assert top.returncode == 0, top.stderr
+    assert _tdhl("-h").stdout == top.stdout
+    # The main job is listed first.
+    listed = top.stdout.split("{", 1)[1].split("}", 1)[0].split(",")
+    assert listed[0] == "demo"
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    names = sorted(sub.choices)  # type: ignore[arg-type]
+    assert len(names) >= 9
+    for name in names:
+        proc = _tdhl(name, "--help")
+        assert proc.returncode == 0, (name, proc.stderr)
+        assert proc.stdout.startswith("usage: tdhl " + name), name
+
+
+def test_workers_and_trials_must_be_at_least_one() -> None:
+    for args in (
+        ("eval", "--algo", "random", "--task", "peg_in_hole", "--workers", "0"),
+        ("eval", "--algo", "random", "--task", "peg_in_hole", "--workers", "-2"),
+        ("eval", "--algo", "random", "--task", "peg_in_hole", "--trials", "0"),
+        ("reproduce", "--preset", "smoke", "--out", "x", "--workers", "0"),
+        ("demo", "--workers", "0"),
+    ):
+        proc = _tdhl(*args)
+        assert proc.returncode == 2, args
+        assert "must be an integer >= 1" in proc.stderr, (args, proc.stderr)
+
+
+def test_human_summaries_are_rounded_json_is_not() -> None:
+    from tdhl.cli import _human
+
+    assert _human(0.123456789) == "0.1235"
+    assert _human(1234.5678) == "1235"
+    assert _human(300000.0) == "300,000"
+    assert _human([0.8123456, 0.9345678]) == "[0.8123, 0.9346]"
+    assert _human({"a": 1.0 / 3}) == "{a: 0.3333}"
+    assert _human(True) == "True" and _human(None) == "None" and _human(7) == "7"
+
+
 def test_bench_prints_one_json_object() -> None:
     proc = _tdhl("bench", "--json", "--quick")
     assert proc.returncode == 0, proc.stderr
@@ -116,7 +158,7 @@ def test_probe_bad_force_is_a_clear_error(tmp_path: Path) -> None:
     assert not out.exists()
 
 
-def test_demo_on_a_user_catalog(tmp_path: Path) -> None:
+def test_scripted_on_a_user_catalog(tmp_path: Path) -> None:
     catalog = tmp_path / "mine.yaml"
     catalog.write_text(
         "materials:\n"
@@ -128,7 +170,7 @@ def test_demo_on_a_user_catalog(tmp_path: Path) -> None:
     )
     out = tmp_path / "summary.json"
     proc = _tdhl(
-        "demo",
+        "scripted",
         "--objects",
         str(catalog),
         "--object-set",
@@ -146,7 +188,7 @@ def test_demo_on_a_user_catalog(tmp_path: Path) -> None:
 
 
 def test_unknown_object_set_is_a_clear_error() -> None:
-    proc = _tdhl("demo", "--object-set", "no_such_tag", "--workers", "1", "--json")
+    proc = _tdhl("scripted", "--object-set", "no_such_tag", "--workers", "1", "--json")
     assert proc.returncode == 2
     assert "no_such_tag" in proc.stderr
     assert proc.stdout == ""

@@ -235,8 +235,8 @@ def test_an_unstable_episode_ends_as_a_labelled_failure(option_env: OptionEnv) -
     option_env.reset(seed=0)
     body = task._obj.body_id  # type: ignore[attr-defined]
     task.cell.world.client.resetBaseVelocity(body, [0.0, 0.0, 60.0], [0.0, 0.0, 0.0])
-    _, _, terminated, _, info = option_env.step(task.option_index("grasp_power_light"))
-    assert terminated
+    _, _, terminated, truncated, info = option_env.step(task.option_index("grasp_power_light"))
+    assert terminated and not truncated  # a failure is terminal; only the time limit truncates
     assert not info["success"]
     assert "unstable" in info["reason"]
     assert all(np.all(np.isfinite(v)) for v in option_env._obs().values())
@@ -365,3 +365,110 @@ def test_sb3_checker_passes_on_the_other_tasks(task: str) -> None:
             sb3_check_env(env, warn=False)
         finally:
             env.close()
+
+
+# -- Gymnasium conventions (issue 18) ------------------------------------------------------------
+
+
+def test_the_time_limit_truncates_the_episode() -> None:
+    flat = FlatEnv("grasp_place", disturbance="none", timeout_s=0.5)
+    try:
+        flat.reset(seed=3)
+        flags = []
+        for _ in range(80):
+            _, _, terminated, truncated, info = flat.step(np.zeros(5, dtype=np.float32))
+            flags.append((terminated, truncated))
+            if terminated or truncated:
+                break
+        assert flags[-1] == (False, True), flags[-3:]
+        assert all(f == (False, False) for f in flags[:-1])
+        assert len(flags) == 50  # 0.5 s of 100 Hz ticks
+        assert info["reason"] == "timeout" and info["success"] is False
+        assert flat.task.time_limit_reached()
+        with pytest.raises(RuntimeError, match="call reset"):
+            flat.step(np.zeros(5, dtype=np.float32))
+    finally:
+        flat.close()
+    option = OptionEnv("grasp_place", disturbance="none", timeout_s=0.5)
+    try:  # one option takes longer than 0.5 s: the limit cuts it
+        option.reset(seed=3)
+        _, _, terminated, truncated, info = option.step(option.task.option_index("probe_squeeze"))
+        assert (terminated, truncated) == (False, True)
+        assert info["reason"] == "timeout" and info["event"] == "timeout"
+    finally:
+        option.close()
+
+
+def test_a_closed_env_says_so() -> None:
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.close()
+    for call in (
+        lambda: env.reset(seed=0),
+        lambda: env.step(np.zeros(5, dtype=np.float32)),
+        env.render,
+    ):
+        with pytest.raises(RuntimeError, match="env is closed; make a new one"):
+            call()
+    env.close()  # still fine twice
+
+
+def test_an_env_cannot_be_pickled_and_says_why(flat_env: FlatEnv) -> None:
+    import copy
+    import pickle
+
+    wrapped = gym.make("tdhl/GraspPlace-v0", disturbance="none")
+    try:
+        for obj in (wrapped, wrapped.unwrapped, flat_env):
+            with pytest.raises(TypeError, match=r"holds a PyBullet client.*build envs in each"):
+                pickle.dumps(obj)
+        with pytest.raises(TypeError, match="holds a PyBullet client"):
+            copy.deepcopy(flat_env)
+    finally:
+        wrapped.close()
+
+
+def test_render_labels_the_pads_and_shows_the_colour_scale() -> None:
+    from tdhl.experiments.record import (
+        PAD_LABELS,
+        SCALE_WIDTH_PX,
+        _text_mask,
+        _viridis_lut,
+        pressure_image,
+    )
+
+    env = OptionEnv("grasp_place", disturbance="none", render_mode="rgb_array")
+    try:
+        env.reset(seed=0)
+        frame = env.render()
+    finally:
+        env.close()
+    assert frame is not None and frame.dtype == np.uint8
+    h = frame.shape[0]
+    maps_w = pressure_image(np.zeros((2, 32, 32)), h).shape[1]
+    scene_w = frame.shape[1] - maps_w - SCALE_WIDTH_PX
+    assert scene_w == 320 and frame.shape[1] % 2 == 0
+    # Each map is captioned with its pad at its bottom left, white on black.
+    pad_w = h  # square 32 × 32 maps
+    for label, x0 in zip(PAD_LABELS, (scene_w, scene_w + maps_w - pad_w), strict=True):
+        mask = _text_mask(label)
+        y, x = h - mask.shape[0] - 4, x0 + 4
+        region = frame[y : y + mask.shape[0], x : x + mask.shape[1]]
+        assert (region[mask] == 255).all() and (region[~mask] == 0).all(), label
+    # The colour scale: viridis from max_n at the top of its bar to 0 N at the bottom, with the
+    # unit and the values written beside it.
+    strip = frame[:, -SCALE_WIDTH_PX:]
+    bar = strip[:, 8]
+    lut = _viridis_lut()
+    rows = [i for i in range(h) if any((bar[i] == c).all() for c in (lut[255], lut[0]))]
+    top = next(i for i in rows if (bar[i] == lut[255]).all())
+    bottom = max(i for i in rows if (bar[i] == lut[0]).all())
+    assert top < bottom - h // 2
+    for text in ("N per", "taxel", "0.5", "0"):
+        mask = _text_mask(text)
+        found = any(
+            (strip[y : y + mask.shape[0], x : x + mask.shape[1]][mask] == 255).all()
+            for y in range(h - mask.shape[0])
+            for x in range(SCALE_WIDTH_PX - mask.shape[1])
+        )
+        assert found, text

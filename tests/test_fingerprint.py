@@ -29,7 +29,7 @@ DIGESTS: dict[str, str] = {
     "tdhl/GraspPlace-v0": "a7286d53f1c343394120f816fdece0aab933c02f8cf9b4b5b35b1209a5990839",
     "tdhl/GraspPlaceFlat-v0": "5ffeb720c327964bacf90eb2914a4f345dcdddf00affe2d74d604caf1421e585",
     "tdhl/SlipperyVibration-v0": "9b92e2d2aee4da2747f22e16cbf20d12601d70ddbbb7f20c531be5c484352f6c",
-    "tdhl/SlipperyVibrationFlat-v0": "7893e1b8dc17465ba0896b8424e55f1ae38041fdead226ea7a19fd9dc9eba797",
+    "tdhl/SlipperyVibrationFlat-v0": "7893e1b8dc17465ba0896b8424e55f1ae38041fdead226ea7a19fd9dc9eba797",  # noqa: E501
     "tdhl/PegInHole-v0": "f1fb877a354c85c8ff4c98a29bb6337840da498934c3f3fbff760f54b64a7faf",
     "tdhl/PegInHoleFlat-v0": "ac3014aea7291c9c42433de91e950b3de026a95b793e259c3df5dfdb9f1e6498",
 }

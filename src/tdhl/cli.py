@@ -9,18 +9,48 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from collections.abc import Sequence
 from typing import Any
 
 
+def _human(value: Any) -> str:
+    """A value rounded for people (4 significant digits; JSON keeps full precision)."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        if value != value or value in (float("inf"), float("-inf")):
+            return str(value)
+        if value != 0 and abs(value) < 1e-3:
+            return f"{value:.3g}"
+        return f"{value:.4g}" if abs(value) < 1e4 else f"{value:,.0f}"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_human(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_human(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
 def _print_result(result: dict[str, Any], as_json: bool, width: int) -> None:
-    """One JSON object on stdout, or one aligned ``key value`` line per entry."""
+    """One JSON object on stdout (full precision), or one aligned ``key value`` line per entry,
+    rounded for people."""
     if as_json:
         print(json.dumps(result, sort_keys=True))
     else:
         for key, value in result.items():
-            print(f"{key:{width}s} {value}")
+            print(f"{key:{width}s} {_human(value)}")
+
+
+def _positive_int(text: str) -> int:
+    """argparse type: an integer >= 1 (worker counts, trials)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -37,6 +67,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    """The main job: the ``demo`` preset of ``tdhl reproduce`` (every row's shipped policy on
+    every task, then the report)."""
+    args.preset = "demo"
+    args.backend = "local"
+    args.address = None
+    args.ship_policies = None
+    return _cmd_reproduce(args)
+
+
+def _cmd_scripted(args: argparse.Namespace) -> int:
     from tdhl.experiments.scripted_grid import format_summary, run_scripted_grid
 
     summary = run_scripted_grid(
@@ -103,7 +143,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
     )
-    result = evaluate(config, workers=args.workers)
+    result = evaluate(config, workers=args.workers, progress=not args.json)
     if args.out:
         from tdhl.util import atomic_write_json
 
@@ -179,6 +219,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         "preset": args.preset,
         "train_cells": len(body["train"]),
         "eval_cells": len(body["eval"]),
+        "reused_cells": body["reused_cells"],
         "report": os.path.join(args.out, "report.md"),
     }
     if args.ship_policies is not None:
@@ -245,6 +286,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True)
 
+    demo = sub.add_parser(
+        "demo",
+        help="the main job: evaluate every algorithm's shipped policy on every task and write "
+        "the report (tdhl reproduce --preset demo; what `make demo` runs)",
+    )
+    demo.add_argument("--out", default="runs/demo", help="run folder (default: runs/demo)")
+    demo.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="cells run at once (default: all cores)",
+    )
+    demo.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    demo.set_defaults(func=_cmd_demo)
+
     bench = sub.add_parser("bench", help="measure simulator/controller performance")
     bench.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (for tests)")
@@ -265,31 +321,35 @@ def build_parser() -> argparse.ArgumentParser:
     pr.add_argument("--duration", type=float, default=1.0, help="recording length (s)")
     pr.add_argument("--snr-db", type=float, default=None, help="sensor noise SNR (dB); off")
     pr.add_argument("--seed", type=int, default=0, help="seed of the sensor noise")
-    pr.add_argument("--out", required=True, help="output .npz (arrays per DESIGN §4.3)")
+    pr.add_argument("--out", required=True, help="output .npz (every channel's arrays)")
     pr.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     pr.set_defaults(func=_cmd_probe)
 
-    demo = sub.add_parser(
-        "demo", help="scripted grasp-and-place over an object set (the current main job)"
+    sc = sub.add_parser(
+        "scripted",
+        help="the scripted grasp-and-place (calibration) over every object of a catalog set",
     )
-    demo.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
-    demo.add_argument("--object-set", default="train", help="catalog tag to select objects")
-    demo.add_argument("--seeds", type=int, default=1, help="episodes per object")
-    demo.add_argument("--seed", type=int, default=0, help="first seed")
-    demo.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+    sc.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
+    sc.add_argument("--object-set", default="train", help="catalog tag to select objects")
+    sc.add_argument("--seeds", type=_positive_int, default=1, help="episodes per object")
+    sc.add_argument("--seed", type=int, default=0, help="first seed")
+    sc.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="parallel worker processes",
     )
-    demo.add_argument(
+    sc.add_argument(
         "--disturbance",
         default="none",
         choices=("none", "default", "stress"),
-        help="wind and moving obstacle level of DESIGN §5 (default: none)",
+        help="wind and moving-obstacle level (default: none)",
     )
-    demo.add_argument("--out", default=None, help="also write the summary JSON here")
-    demo.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    demo.set_defaults(func=_cmd_demo)
+    sc.add_argument("--out", default=None, help="also write the summary JSON here")
+    sc.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    sc.set_defaults(func=_cmd_scripted)
 
-    ev = sub.add_parser("eval", help="evaluate an agent on a task (metrics with 95 % CIs)")
+    ev = sub.add_parser("eval", help="evaluate an agent on a task (metrics with 95 %% CIs)")
     ev.add_argument(
         "--algo",
         required=True,
@@ -300,7 +360,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
     )
     ev.add_argument("--task", required=True, choices=TASK_NAMES)
-    ev.add_argument("--trials", type=int, default=100, help="episodes (default 100)")
+    ev.add_argument("--trials", type=_positive_int, default=100, help="episodes (default 100)")
     ev.add_argument("--seed", type=int, default=0, help="base seed of the trials")
     ev.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
     ev.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
@@ -322,7 +382,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="mean wind speed range (m/s) instead of the level's, e.g. 5 7",
     )
     ev.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="parallel worker processes"
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="parallel worker processes",
     )
     ev.add_argument(
         "--no-adaptive",
@@ -343,13 +406,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     tr.add_argument("--task", required=True, choices=TASK_NAMES)
     tr.add_argument(
-        "--steps", type=int, default=300_000, help="low-level control ticks in total (100 Hz)"
+        "--steps",
+        type=_positive_int,
+        default=300_000,
+        help="low-level control ticks in total (100 Hz)",
     )
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", required=True, help="run folder (checkpoint, policy, curves, tb/)")
-    tr.add_argument("--resume", action="store_true", help="go on from DIR/checkpoint.pt")
     tr.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="parallel rollout processes"
+        "--resume",
+        action="store_true",
+        help="go on from DIR/checkpoint.pt (TDHL-RL, HL-RL) or DIR/checkpoint.zip (flat rows)",
+    )
+    tr.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="parallel rollout processes",
     )
     tr.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
     tr.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
@@ -374,7 +447,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--backend", default="local", choices=("local", "ray"))
     rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
-    rp.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="cells run at once")
+    rp.add_argument(
+        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="cells run at once"
+    )
     rp.add_argument("--out", required=True, help="run folder (cells/, report.md, results.json)")
     rp.add_argument(
         "--ship-policies",
@@ -392,7 +467,9 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--grid", required=True, help="grid YAML (fields → values; see tdhl tune)")
     tu.add_argument("--backend", default="local", choices=("local", "ray"))
     tu.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
-    tu.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="trials at once")
+    tu.add_argument(
+        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="trials at once"
+    )
     tu.add_argument("--out", required=True, help="tuning folder (cells/, tune.json, best.yaml)")
     tu.add_argument(
         "--record",
@@ -419,12 +496,47 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command. Exit status: 0 done, 2 bad input or a file that cannot be used (one
+    line on stderr, no traceback), 130 / 143 stopped by SIGINT / SIGTERM (one line saying what
+    was kept)."""
+    from tdhl.util import (
+        Interrupted,
+        install_interrupt_handlers,
+        interrupt_signum,
+        is_disk_full,
+        quiet_import_pybullet,
+    )
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    install_interrupt_handlers()
+    quiet_import_pybullet()
     try:
         return int(args.func(args))
+    except KeyboardInterrupt as exc:
+        kept = exc.kept if isinstance(exc, Interrupted) else "nothing more was written"
+        signum = interrupt_signum(exc)
+        name = "SIGTERM" if signum == signal.SIGTERM else "SIGINT"
+        print(f"\ntdhl {args.command}: stopped by {name}; {kept}", file=sys.stderr)
+        return 128 + signum
     except (ValueError, KeyError, FileNotFoundError, FileExistsError) as exc:
-        print(f"tdhl {args.command}: error: {exc}", file=sys.stderr)
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        print(f"tdhl {args.command}: error: {msg}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        from tdhl.agents.checkpoint import StorageFullError
+
+        if isinstance(exc, StorageFullError) and exc.strerror:
+            print(f"tdhl {args.command}: error: {exc.strerror}", file=sys.stderr)
+        elif is_disk_full(exc):
+            where = f" writing {exc.filename}" if exc.filename else ""
+            print(
+                f"tdhl {args.command}: error: the disk is full{where}; files written before "
+                "are intact (every write is atomic): free space and run the command again",
+                file=sys.stderr,
+            )
+        else:
+            print(f"tdhl {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
 

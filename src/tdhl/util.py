@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import errno
+import importlib
 import json
 import os
 import signal
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +29,17 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
             os.fsync(handle.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual file mode
         os.replace(tmp, target)
-    except BaseException:
+    except BaseException as exc:
         if os.path.exists(tmp):
             os.unlink(tmp)
+        if is_disk_full(exc):  # one clear error naming the file (errno kept for is_disk_full)
+            assert isinstance(exc, OSError)
+            raise OSError(
+                exc.errno,
+                f"the disk is full: {target} could not be written; the previous "
+                f"{target.name} (if any) is intact",
+                str(target),
+            ) from None
         raise
     return target
 
@@ -145,36 +155,102 @@ def install_interrupt_handlers() -> None:
 
 def worker_init() -> None:
     """Initializer of every worker pool: ignore SIGINT (the parent handles it and stops the
-    workers), default SIGTERM, die with the parent, cap threads and silence PyBullet's banner."""
+    workers), end on SIGTERM without leaving a pool queue locked (:func:`_worker_sigterm`), die
+    with the parent and silence PyBullet's banner."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, _worker_sigterm)
+    signal.signal(signal.SIGALRM, _worker_sigterm)  # the retry of a deferred exit
     die_with_parent()
     quiet_import_pybullet()
 
 
+@contextlib.contextmanager
+def spawning_workers() -> Iterator[None]:
+    """Ignore SIGINT in this (main) process while worker processes are spawned, so that they
+    start with it ignored too — a Ctrl-C during their start-up, before :func:`worker_init`
+    runs, would otherwise print a traceback from each. A Ctrl-C in that window is lost: the
+    spawn takes well under a second. Outside the main thread this is a no-op."""
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+_DEFERRED_EXITS = [0]
+_MAX_DEFERRED_EXITS = 20
+"""Retries (50 ms apart) of an exit deferred while a result is being sent: then it exits anyway
+(the parent has stopped reading)."""
+
+
+def _worker_sigterm(signum: int, frame: Any) -> None:
+    """SIGTERM in a pool worker (``pool.terminate()``, a SIGTERM to the whole process group,
+    the parent's death). Dying at once (the default) is wrong in the pool's queue I/O: a worker
+    killed while it waits for work holds the task queue's lock, one killed while it sends a
+    result the result queue's, and the parent's ``pool.terminate()`` then waits on that lock for
+    ever. So: waiting for work, SystemExit (it unwinds, releasing the lock); sending, exit once
+    sent; anywhere else, ``os._exit`` at once (no lock is held, nothing is printed)."""
+    where = _queue_call(frame)
+    if where == "get":
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends it at once
+        raise SystemExit(128 + signal.SIGTERM)
+    if where == "put" and _DEFERRED_EXITS[0] < _MAX_DEFERRED_EXITS:
+        _DEFERRED_EXITS[0] += 1
+        signal.setitimer(signal.ITIMER_REAL, 0.05)
+        return
+    os._exit(128 + signal.SIGTERM)
+
+
+def _queue_call(frame: Any) -> str | None:
+    """``get`` / ``put`` when ``frame`` is inside that method of a multiprocessing queue."""
+    queues = os.path.join("multiprocessing", "queues.py")
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name in ("get", "put") and code.co_filename.endswith(queues):
+            return str(code.co_name)
+        frame = frame.f_back
+    return None
+
+
 def quiet_import_pybullet() -> None:
-    """Import ``pybullet`` with its C-level "pybullet build time" banner sent to /dev/null
-    (it prints on fd 1 at import, once per process, which litters every worker's output)."""
+    """Import ``pybullet`` with its C-level "pybullet build time" banner (printed on stderr at
+    import, once per process, which litters every worker's output) sent to /dev/null."""
     import sys
 
     if "pybullet" in sys.modules:
         return
     try:
         sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):  # pragma: no cover - no usable fd 1
-        import pybullet  # noqa: F401
+        sys.stderr.flush()
+        saved = (os.dup(1), os.dup(2))
+    except (OSError, ValueError):  # pragma: no cover - no usable fds
+        importlib.import_module("pybullet")
         return
+    devnull = os.open(os.devnull, os.O_WRONLY)
     try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        try:
-            os.dup2(devnull, 1)
-            import pybullet  # noqa: F401
-        finally:
-            os.dup2(saved, 1)
-            os.close(devnull)
+        os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
+        importlib.import_module("pybullet")
     finally:
-        os.close(saved)
+        _flush_c_stdio()  # the banner may sit in a C stdio buffer
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (devnull, *saved):
+            os.close(fd)
+
+
+def _flush_c_stdio() -> None:
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no libc
+        pass
 
 
 def is_disk_full(exc: BaseException) -> bool:

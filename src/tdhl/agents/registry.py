@@ -1,13 +1,13 @@
 """One factory for every agent ``tdhl eval`` / ``tdhl record`` can run.
 
-``tdhl`` loads a TDHL-RL policy: ``checkpoint`` if given, else the one shipped in the package for
-the env's task (``tdhl/assets/policies/tdhl_<task>.pt``, trained by ``tdhl train``; BENCHMARKS.md
-records how).
+A learned agent loads ``checkpoint`` if given, else the policy shipped in the package for the
+env's task (:func:`shipped_policy`): for TDHL-RL ``tdhl/assets/policies/tdhl_<task>.pt`` (trained
+by ``tdhl train``; BENCHMARKS.md records how), for every other learned algo the ``quick``
+preset's policy of its row, ``tdhl/assets/policies/quick/<row-slug>_<task>.{pt,zip}``.
 """
 
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -50,15 +50,54 @@ def env_for(algo: str, task: str, checkpoint: str | None = None) -> tuple[bool, 
     return False, {}
 
 
+def shipped_candidates(algo: str, task: str) -> list[Path]:
+    """Where a shipped policy for ``algo`` on ``task`` may lie, in order of preference:
+    ``policies/<algo>_<task>.pt`` (the TDHL-RL policies of BENCHMARKS.md), then the ``quick``
+    preset's policy of the row that runs ``algo`` with its default config
+    (``policies/quick/<row-slug>_<task>.{pt,zip}``, see ``tdhl reproduce --ship-policies``)."""
+    from tdhl.experiments.reproduce import ROWS, policies_dir, shipped_name
+
+    root = policies_dir()
+    out = [] if algo in FLAT_ALGOS else [root / f"{algo}_{task}.pt"]
+    out += [
+        root / "quick" / shipped_name(row, task)
+        for row in ROWS
+        if row.algo == algo and not row.overrides
+    ]
+    return out
+
+
 def shipped_policy(algo: str, task: str) -> Path:
-    """Path of the policy shipped for ``algo`` on ``task`` (raises if there is none)."""
-    path = Path(str(resources.files("tdhl") / "assets" / "policies" / f"{algo}_{task}.pt"))
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"no shipped {algo} policy for task {task!r} (looked for {path}); train one with "
-            f"`tdhl train --algo {algo} --task {task} --out DIR` and pass "
-            "--checkpoint DIR/policy.pt"
-        )
+    """Path of the policy shipped for ``algo`` on ``task`` (the first of
+    :func:`shipped_candidates` that exists; a FileNotFoundError saying how to make one if
+    none)."""
+    candidates = shipped_candidates(algo, task)
+    for path in candidates:
+        if path.is_file():
+            return path
+    policy = "policy.zip" if algo in FLAT_ALGOS else "policy.pt"
+    looked = " or ".join(str(p) for p in candidates) or "nothing"
+    raise FileNotFoundError(
+        f"no shipped {algo} policy for task {task!r} (looked for {looked}); train one with "
+        f"`tdhl train --algo {algo} --task {task} --out DIR` and pass --checkpoint DIR/{policy}"
+    )
+
+
+def resolve_checkpoint(algo: str, task: str, checkpoint: str | None) -> str | None:
+    """The policy file a learned ``algo`` will load (``checkpoint``, else the shipped one), read
+    once to check it is usable (a CheckpointError naming it if not); None for agents that load
+    none (calibration agents without ``checkpoint``)."""
+    if algo not in LEARNED_ALGOS:
+        return checkpoint
+    path = str(checkpoint) if checkpoint is not None else str(shipped_policy(algo, task))
+    if algo in FLAT_ALGOS:
+        from tdhl.agents.sb3 import FlatBaselineAgent
+
+        FlatBaselineAgent.read_meta(path)
+    else:
+        from tdhl.agents.tdhl import TDHLAgent
+
+        TDHLAgent.peek_config(path)
     return path
 
 

@@ -23,6 +23,7 @@ The wrappers and hyper-parameters are the paper's; everything else is SB3's defa
 from __future__ import annotations
 
 import io
+import json
 import os
 import zipfile
 from dataclasses import asdict, dataclass, field, replace
@@ -34,6 +35,15 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from tdhl.agents.checkpoint import (
+    CheckpointError,
+    archive_problem,
+    check_file,
+    load_torch,
+    read_zip,
+    safe_unpickle,
+    unusable,
+)
 from tdhl.util import atomic_write_bytes, cast_floats
 
 _MOTIONS = np.array(
@@ -52,6 +62,20 @@ _GRIPS = np.array([-1.0, (8.0 - 3.0) / 87.0, (25.0 - 3.0) / 87.0], dtype=np.floa
 """Flat grip commands: open, 8 N, 25 N (the flat env closes with 3 + grip·87 N)."""
 COMPACT_ENTRY = "policy_half.pt"
 """The entry of a compact (shipped) flat checkpoint holding the float16 policy weights."""
+FLAT_KIND = "tdhl flat-baseline checkpoint"
+"""How the errors about an unusable flat checkpoint name what it should have been."""
+_RESUMED_COUNTERS = (
+    "num_timesteps",
+    "_total_timesteps",
+    "_num_timesteps_at_start",
+    "_episode_num",
+    "_current_progress_remaining",
+    "_n_updates",
+    "_n_calls",
+    "exploration_rate",
+)
+"""The learner's state in SB3's ``data`` entry that a resumed run needs besides the weights
+(the rest is rebuilt from the config: spaces, schedules, buffers)."""
 
 
 class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
@@ -328,6 +352,8 @@ class FlatBaselineAgent:
         self.model.save(model_buf, exclude=["exploration_schedule"])
         import pickle
 
+        base = getattr(self.env, "unwrapped", self.env)
+        task = getattr(getattr(base, "task", None), "name", None)
         stats = pickle.dumps(
             {
                 "obs_rms": self.vec.obs_rms,
@@ -335,6 +361,7 @@ class FlatBaselineAgent:
                 "algo": self.algo,
                 "seed": self.seed,
                 "config": asdict(self.config),
+                "task": None if task is None else str(task),
             }
         )
         out = io.BytesIO()
@@ -343,39 +370,37 @@ class FlatBaselineAgent:
             zf.writestr("tdhl.pkl", stats)
         return atomic_write_bytes(path, out.getvalue())
 
+    @staticmethod
+    def read_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
+        """What a flat checkpoint was trained with — ``algo``, ``seed``, ``config`` (a
+        :class:`FlatBaselineConfig`), ``task`` (None in files written before it was recorded)
+        — without building the model; an unusable file is a :class:`CheckpointError`."""
+        _, meta = _read_flat(path)
+        return meta
+
     @classmethod
     def load(cls, path: str | os.PathLike[str], env: gym.Env[Any, Any]) -> FlatBaselineAgent:
-        import pickle
-
-        from stable_baselines3 import DQN, PPO
-
+        """Load a saved agent bound to ``env``. Nothing is unpickled beyond tensors, plain data
+        and the normaliser's statistics: the model is rebuilt from the saved config and gets
+        the saved weights, optimiser state and counters (SB3's own loader would unpickle
+        whatever the file holds)."""
         p = Path(path)
-        try:
-            with zipfile.ZipFile(p) as zf:
-                names = set(zf.namelist())
-                model_bytes = zf.read("model.zip") if "model.zip" in names else None
-                policy_bytes = zf.read(COMPACT_ENTRY) if COMPACT_ENTRY in names else None
-                if model_bytes is None and policy_bytes is None:
-                    raise KeyError("neither model.zip nor " + COMPACT_ENTRY)
-                meta = pickle.loads(zf.read("tdhl.pkl"))
-        except FileNotFoundError:
-            raise FileNotFoundError(f"no flat-baseline checkpoint at {p}") from None
-        except (zipfile.BadZipFile, KeyError) as exc:
-            raise ValueError(f"{p} is not a tdhl flat-baseline checkpoint: {exc}") from exc
-        cfg_d = dict(meta["config"])
-        cfg_d["net_arch"] = tuple(cfg_d["net_arch"])
-        if cfg_d.get("modalities") is not None:
-            cfg_d["modalities"] = tuple(cfg_d["modalities"])
-        config = FlatBaselineConfig(**cfg_d)
+        entries, meta = _read_flat(p)
+        config: FlatBaselineConfig = meta["config"]
         agent = cls(str(meta["algo"]), env, config, int(meta["seed"]))
-        if model_bytes is not None:
-            learner = DQN if config.learner == "dqn" else PPO
-            agent.model = learner.load(io.BytesIO(model_bytes), env=agent.vec, device="cpu")
-        else:  # a compact (shipped) policy: weights only, stored as float16
-            import torch
-
-            state = torch.load(io.BytesIO(policy_bytes or b""), weights_only=True)
-            agent.model.policy.load_state_dict(cast_floats(state, half=False))
+        try:
+            if "model.zip" in entries:
+                _restore_model(agent.model, entries["model.zip"], p)
+            else:  # a compact (shipped) policy: weights only, stored as float16
+                label = f"{p} (entry {COMPACT_ENTRY})"
+                state = load_torch(entries[COMPACT_ENTRY], FLAT_KIND, name=label)
+                agent.model.policy.load_state_dict(cast_floats(state, half=False))
+            _check_obs_rms(meta["obs_rms"], agent.vec.obs_rms)
+        except CheckpointError:
+            raise
+        except (RuntimeError, KeyError, ValueError, TypeError, AttributeError) as exc:
+            why = f"its model does not fit this env ({type(exc).__name__}: {exc})"
+            raise unusable(p, FLAT_KIND, why.splitlines()[0]) from None
         agent.vec.obs_rms = meta["obs_rms"]
         agent.episodes = int(meta["episodes"])
         if config.learner == "dqn":
@@ -386,16 +411,98 @@ class FlatBaselineAgent:
         return agent
 
 
+def _read_flat(path: str | os.PathLike[str]) -> tuple[dict[str, bytes], dict[str, Any]]:
+    """The entries of a flat checkpoint and its checked metadata (``config`` as a
+    :class:`FlatBaselineConfig`); every way the file can be unusable is a CheckpointError."""
+    p = check_file(path, FLAT_KIND, missing=f"no flat-baseline checkpoint at {path}")
+    entries = read_zip(p, FLAT_KIND)
+    if "tdhl.pkl" not in entries:
+        if "data" in entries and "policy.pth" in entries:
+            why = "a bare stable-baselines3 model; tdhl's checkpoint.zip / policy.zip wrap one"
+        else:
+            why = "a zip archive without tdhl's entries (tdhl.pkl and model.zip)"
+        raise unusable(p, FLAT_KIND, why)
+    if "model.zip" not in entries and COMPACT_ENTRY not in entries:
+        raise unusable(p, FLAT_KIND, f"it holds no model (neither model.zip nor {COMPACT_ENTRY})")
+    meta = safe_unpickle(entries["tdhl.pkl"], p, FLAT_KIND)
+    try:
+        if not isinstance(meta, dict):
+            raise TypeError(f"metadata is a {type(meta).__name__}, not a dict")
+        missing = [k for k in ("obs_rms", "episodes", "algo", "seed", "config") if k not in meta]
+        if missing:
+            raise KeyError(f"metadata lacks {', '.join(missing)}")
+        if meta["algo"] not in FLAT_BASELINES:
+            raise ValueError(f"unknown algo {meta['algo']!r}")
+        cfg_d = dict(meta["config"])
+        cfg_d["net_arch"] = tuple(cfg_d["net_arch"])
+        if cfg_d.get("modalities") is not None:
+            cfg_d["modalities"] = tuple(cfg_d["modalities"])
+        out = {**meta, "config": FlatBaselineConfig(**cfg_d), "task": meta.get("task")}
+        int(out["seed"]), int(out["episodes"])
+    except (TypeError, ValueError, KeyError, AttributeError) as exc:
+        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+        raise unusable(p, FLAT_KIND, f"its metadata is malformed ({msg})") from None
+    return entries, out
+
+
+def _restore_model(model: Any, model_zip: bytes, path: Path) -> None:
+    """Put the weights, optimiser state and counters of SB3's model zip (the ``model.zip``
+    entry) into ``model``, built from the same config: ``.pth`` entries by ``weights_only``
+    torch loads, counters from the JSON ``data`` entry; its cloudpickled entries (spaces,
+    schedules, the policy class) are never unpickled."""
+    problem = archive_problem(model_zip)
+    if problem is not None:
+        raise unusable(path, FLAT_KIND, f"its model.zip entry: {problem}")
+    try:
+        with zipfile.ZipFile(io.BytesIO(model_zip)) as zf:
+            inner = {n: zf.read(n) for n in zf.namelist()}
+        data = json.loads(inner["data"])
+    except (zipfile.BadZipFile, KeyError, ValueError, UnicodeDecodeError) as exc:
+        raise unusable(path, FLAT_KIND, f"its model.zip entry is corrupt ({exc})") from None
+    params = {
+        name[: -len(".pth")]: load_torch(blob, FLAT_KIND, name=f"{path} (model.zip/{name})")
+        for name, blob in inner.items()
+        if name.endswith(".pth") and name != "pytorch_variables.pth"
+    }
+    model.set_parameters(params, exact_match=True, device="cpu")
+    for key in _RESUMED_COUNTERS:
+        value = data.get(key) if isinstance(data, dict) else None
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            setattr(model, key, value)
+
+
+def _check_obs_rms(saved: Any, live: Any) -> None:
+    """The saved normaliser statistics have the layout of this env's (keys and shapes)."""
+    if isinstance(live, dict):
+        if not isinstance(saved, dict) or set(saved) != set(live):
+            raise ValueError("the observation normaliser's keys differ from this env's")
+        pairs = [(saved[k], live[k]) for k in live]
+    else:
+        pairs = [(saved, live)]
+    for s, v in pairs:
+        shape = np.shape(np.asarray(getattr(s, "mean", None)))
+        if shape != np.shape(v.mean):
+            raise ValueError(
+                f"observation normaliser of shape {shape}; this env's is {np.shape(v.mean)}"
+            )
+
+
 def compact_flat_policy(src: str | os.PathLike[str], dest: str | os.PathLike[str]) -> Path:
     """A small copy of a flat-baseline checkpoint for shipping: the policy weights as float16,
     the normaliser and the config; no optimiser, no replay buffer (so it cannot resume
     training). :meth:`FlatBaselineAgent.load` reads it like the full file."""
+    entries, _ = _read_flat(src)
+    if "model.zip" not in entries:
+        raise unusable(src, FLAT_KIND, "it is already compact (no model.zip entry)")
+    meta = entries["tdhl.pkl"]
+    try:
+        with zipfile.ZipFile(io.BytesIO(entries["model.zip"])) as model_zip:
+            policy = model_zip.read("policy.pth")
+    except (zipfile.BadZipFile, KeyError) as exc:
+        raise unusable(src, FLAT_KIND, f"its model.zip entry is corrupt ({exc})") from None
+    state = load_torch(policy, FLAT_KIND, name=f"{src} (model.zip/policy.pth)")
     import torch
 
-    with zipfile.ZipFile(src) as zf:
-        meta = zf.read("tdhl.pkl")
-        with zipfile.ZipFile(io.BytesIO(zf.read("model.zip"))) as model_zip:
-            state = torch.load(io.BytesIO(model_zip.read("policy.pth")), weights_only=True)
     buf = io.BytesIO()
     torch.save(cast_floats(state, half=True), buf)
     out = io.BytesIO()
@@ -407,6 +514,7 @@ def compact_flat_policy(src: str | os.PathLike[str], dest: str | os.PathLike[str
 
 __all__ = [
     "FLAT_BASELINES",
+    "FLAT_KIND",
     "DiscreteFlatActions",
     "FlatBaselineAgent",
     "FlatBaselineConfig",

@@ -5,8 +5,15 @@ the observation ``Dict`` of DESIGN §4.4.
 
 ``info`` of every step carries ``low_level_steps`` (control ticks the step consumed, so every
 algorithm is compared on the same clock), ``action_mask`` (admissible options, option-level),
-``event`` and the reward terms; at termination it also carries the episode metrics (success,
-time_s, energy_j, grip_force_std_n, peak_force_n, slip_events, error_m, quality, reason).
+``event`` and the reward terms; at the episode's end it also carries the episode metrics
+(success, time_s, energy_j, grip_force_std_n, peak_force_n, slip_events, error_m, quality,
+reason).
+
+Episode ends follow Gymnasium's convention: the task's time limit (``timeout_s``, reason
+``"timeout"``) comes back as ``terminated=False, truncated=True`` (a learner bootstraps from the
+last observation); success and failures (drop, crush, force limit, ...) as ``terminated=True``.
+A closed env refuses ``reset``/``step``/``render`` with a ``RuntimeError``; an env cannot be
+pickled or copied (it holds a PyBullet client): build one in each process.
 """
 
 from __future__ import annotations
@@ -67,7 +74,9 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             disturbance = str(disturbance.get("level", "default"))
         kwargs: dict[str, Any] = {}
         if modalities is not None:
-            kwargs["modalities"] = tuple(modalities)
+            # A plain string is one name (or comma-separated names), never its letters.
+            # TaskSettings checks the names.
+            kwargs["modalities"] = modalities if isinstance(modalities, str) else tuple(modalities)
         settings = TaskSettings(
             object_set=object_set,
             objects=objects,
@@ -112,12 +121,38 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             out["pressure"] = p.astype(np.float32)
         return out
 
+    def _check_open(self, what: str) -> None:
+        if self._closed:
+            raise RuntimeError(
+                f"{what}(): this tdhl env is closed; make a new one (gym.make): close() "
+                "released its PyBullet physics server"
+            )
+
+    def __reduce__(self) -> Any:
+        # pickle and copy.copy/deepcopy all come here.
+        raise TypeError(
+            f"a tdhl env ({type(self).__name__}) holds a PyBullet "
+            "client (its own physics server) and cannot be pickled or copied; build envs in "
+            "each process instead (pass the env id and kwargs, or a function that calls "
+            "gym.make, to the worker)"
+        )
+
     def _reset_task(self, seed: int | None, options: dict[str, Any] | None) -> ObsDict:
+        self._check_open("reset")
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(2**31 - 1))
         self.task.reset(episode_seed)
         self._needs_reset = False
         return self._obs()
+
+    def _ended(self) -> tuple[bool, bool]:
+        """(terminated, truncated): the task's time limit running out is a truncation
+        (Gymnasium's convention for time limits: learners bootstrap from the last observation);
+        success and failures (drop, crush, force limit...) are terminal."""
+        if not self.task.done():
+            return False, False
+        truncated = self.task.time_limit_reached()
+        return not truncated, truncated
 
     def _end_info(self, info: dict[str, Any]) -> None:
         if self.task.done():
@@ -125,6 +160,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             info.update(self.task.cell.slip_response.metrics())
 
     def render(self) -> NDArray[np.uint8] | None:
+        self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
         from tdhl.experiments.record import compose_frame
@@ -166,6 +202,7 @@ class OptionEnv(_TdhlEnv):
         return obs, {"action_mask": self.task.admissible(), "low_level_steps": 0}
 
     def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
+        self._check_open("step")
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         index = _option_index(action, len(self.task.options))
@@ -177,7 +214,7 @@ class OptionEnv(_TdhlEnv):
             outcome.slip_excess_n,
             self.task.reward_weights,
         )
-        terminated = self.task.done()
+        terminated, truncated = self._ended()
         info: dict[str, Any] = {
             "low_level_steps": outcome.ticks,
             "option": self.task.option_names[index],
@@ -191,8 +228,8 @@ class OptionEnv(_TdhlEnv):
             },
         }
         self._end_info(info)
-        self._needs_reset = terminated
-        return self._obs(), float(terms.total), terminated, False, info
+        self._needs_reset = terminated or truncated
+        return self._obs(), float(terms.total), terminated, truncated, info
 
 
 class FlatEnv(_TdhlEnv):
@@ -212,6 +249,7 @@ class FlatEnv(_TdhlEnv):
         return obs, {"low_level_steps": 0}
 
     def step(self, action: Any) -> tuple[ObsDict, float, bool, bool, dict[str, Any]]:
+        self._check_open("step")
         if self._needs_reset:
             raise RuntimeError("call reset() before step() (and after an episode ends)")
         a = np.asarray(action, dtype=np.float64)
@@ -225,11 +263,11 @@ class FlatEnv(_TdhlEnv):
         weights = self.task.reward_weights
         slip = self.task.cell.frame.slip if self.task.cell.frame is not None else 0.0
         terms = multi_level_reward(0.0, r_low, r_state, float(slip), weights)
-        terminated = self.task.done()
+        terminated, truncated = self._ended()
         info: dict[str, Any] = {"low_level_steps": 1}
         self._end_info(info)
-        self._needs_reset = terminated
-        return self._obs(), float(terms.total), terminated, False, info
+        self._needs_reset = terminated or truncated
+        return self._obs(), float(terms.total), terminated, truncated, info
 
 
 def _option_index(action: Any, n: int) -> int:

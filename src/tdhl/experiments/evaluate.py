@@ -20,7 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from tdhl.util import cap_threads, die_with_parent
+from tdhl.experiments.progress import Progress, drain, init_worker, local_sink, report
+from tdhl.limits import TIMEOUT_S, WIND_M_S, check_snr_db, check_speed_range
+from tdhl.util import Interrupted, cap_threads, interrupt_signum, spawning_workers
 
 SEED_STRIDE = 1_000_003
 
@@ -63,6 +65,12 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
             raise ValueError(f"EvalConfig.trials must be an integer >= 1, got {self.trials!r}")
+        # The physical ranges of tdhl.limits, checked here so a bad value fails before any
+        # worker starts (TaskSettings checks them again, with the level's context, in each).
+        check_snr_db("EvalConfig.noise_snr_db", self.noise_snr_db, auto=True)
+        if self.wind_m_s is not None:
+            check_speed_range("EvalConfig.wind_m_s", self.wind_m_s, WIND_M_S)
+        TIMEOUT_S.check("EvalConfig.timeout_s", self.timeout_s)
 
 
 def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any]]:
@@ -120,9 +128,12 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
                 truncated=bool(truncated and not terminated),
                 wall_s=time.perf_counter() - wall0,
             )
-            if truncated and not terminated:
+            if truncated and not terminated and "reason" not in info:
+                # Cut by a step cap before the task ended (the task's own time limit comes back
+                # truncated too, with its metrics and reason "timeout": those stay).
                 rec.update(success=False, reason="step limit")
             records.append(rec)
+            report(1)  # one trial done (the progress bar of the parent, if any)
     finally:
         env.close()
     return records
@@ -199,20 +210,57 @@ def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) 
 
 
 def evaluate(
-    config: EvalConfig, workers: int | None = None, return_records: bool = False
+    config: EvalConfig,
+    workers: int | None = None,
+    return_records: bool = False,
+    progress: bool = False,
 ) -> dict[str, Any]:
-    """Run ``config.trials`` episodes over ``workers`` processes (default: all cores)."""
+    """Run ``config.trials`` episodes over ``workers`` processes (default: all cores);
+    ``progress``: a bar with an ETA on stderr (plain lines when stderr is not a terminal).
+    SIGINT/SIGTERM stop the workers at once and raise :class:`~tdhl.util.Interrupted`."""
+    if workers is not None and (isinstance(workers, bool) or workers < 1):
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    from dataclasses import replace
+
+    from tdhl.agents.registry import resolve_checkpoint
+
+    # The policy file, checked once here (a bad one is one clear error before any worker
+    # starts) and named in the result: `checkpoint` is the shipped one when none was given.
+    resolved = resolve_checkpoint(config.algo, config.task, config.checkpoint)
+    config = replace(config, checkpoint=resolved)
     n_workers = max(1, min(workers or os.cpu_count() or 1, config.trials))
     indices = list(range(config.trials))
     wall0 = time.perf_counter()
-    if n_workers == 1:
-        records = run_trials(config, indices)
-    else:
-        chunks = [(config, indices[k::n_workers]) for k in range(n_workers)]
-        ctx = mp.get_context("spawn")
-        with ctx.Pool(n_workers, initializer=die_with_parent) as pool:
-            parts = pool.map(_run_chunk, chunks)
-        records = sorted((r for part in parts for r in part), key=lambda r: int(r["trial"]))
+    bar = Progress(config.trials, f"eval {config.algo} on {config.task}", "trials", progress)
+    try:
+        if n_workers == 1:
+            with local_sink(bar):
+                records = run_trials(config, indices)
+        else:
+            chunks = [(config, indices[k::n_workers]) for k in range(n_workers)]
+            ctx = mp.get_context("spawn")
+            channel = ctx.Queue()
+            with spawning_workers():
+                pool = ctx.Pool(n_workers, initializer=init_worker, initargs=(channel,))
+            try:
+                pending = pool.map_async(_run_chunk, chunks)
+                while not pending.ready():
+                    drain(channel, bar, timeout_s=0.5)
+                parts = pending.get()
+            except BaseException:
+                pool.terminate()
+                raise
+            finally:
+                pool.join()
+            drain(channel, bar)
+            records = sorted((r for part in parts for r in part), key=lambda r: int(r["trial"]))
+    except KeyboardInterrupt as exc:
+        raise Interrupted(
+            f"stopped after {bar.done:.0f} of {config.trials} trials; nothing was written",
+            interrupt_signum(exc),
+        ) from None
+    finally:
+        bar.close()
     out = summarise(config, records, time.perf_counter() - wall0)
     out["workers"] = n_workers
     if return_records:

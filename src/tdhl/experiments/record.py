@@ -2,6 +2,8 @@
 
 * :func:`pressure_image` paints the ``(2, 32, 32)`` pressure array (N per taxel) as two square
   heat maps, left pad then right pad, in the perceptually uniform ``viridis`` colormap.
+* :func:`pressure_panel` adds what a reader needs: the pad of each map ("left pad", "right
+  pad") and a colour scale with its values in N per taxel.
 * :func:`compose_frame` puts a scene image (e.g. :func:`tdhl.sim.render.render_rgb`) and that
   panel side by side, with an optional one-line text label.
 * :func:`write_video` writes the frames to ``.gif`` or ``.mp4`` atomically.
@@ -91,6 +93,89 @@ def pressure_image(pressure: NDArray[np.floating], height_px: int, max_n: float 
     return panel
 
 
+PAD_LABELS = ("left pad", "right pad")
+"""Captions of the two maps of :func:`pressure_panel` (pad 0, pad 1)."""
+PRESSURE_UNIT = "N per taxel"
+"""Unit of the pressure maps and of their colour scale."""
+SCALE_WIDTH_PX = 64
+"""Width of the colour-scale strip :func:`pressure_panel` adds (even: frames stay even-wide)."""
+_TEXT_RGB = (255, 255, 255)
+_BOX_RGB = (0, 0, 0)
+
+
+@functools.lru_cache(maxsize=64)
+def _text_mask(text: str) -> NDArray[np.bool_]:
+    """Pixels of ``text`` in Pillow's default font, as a boolean mask (built once per text)."""
+    from PIL import Image, ImageDraw
+
+    probe = ImageDraw.Draw(Image.new("L", (1, 1)))
+    left, top, right, bottom = (round(v) for v in probe.textbbox((0, 0), text))
+    image = Image.new("L", (max(1, right - left), max(1, bottom - top)), 0)
+    ImageDraw.Draw(image).text((-left, -top), text, fill=255)
+    mask: NDArray[np.bool_] = np.asarray(image) > 127
+    mask.setflags(write=False)
+    return mask
+
+
+def _blit_text(image: RGBImage, text: str, x: int, y: int, box: bool = True) -> None:
+    """Draw ``text`` into ``image`` in place with its top-left corner at (``x``, ``y``), white on
+    a black box (``box``) so it reads on any colour; clipped to the image."""
+    mask = _text_mask(text)
+    h, w = mask.shape
+    y0, x0 = max(y, 0), max(x, 0)
+    y1, x1 = min(y + h, image.shape[0]), min(x + w, image.shape[1])
+    if y1 <= y0 or x1 <= x0:
+        return
+    sub = mask[y0 - y : y1 - y, x0 - x : x1 - x]
+    if box:
+        by0, bx0 = max(y0 - 2, 0), max(x0 - 2, 0)
+        image[by0 : min(y1 + 2, image.shape[0]), bx0 : min(x1 + 2, image.shape[1])] = _BOX_RGB
+    image[y0:y1, x0:x1][sub] = _TEXT_RGB
+
+
+@functools.lru_cache(maxsize=16)
+def _scale_strip(height_px: int, max_n: float) -> RGBImage:
+    """The colour scale beside the maps: the viridis bar from 0 (bottom) to ``max_n`` (top),
+    tick values and the unit, on black; built once per size."""
+    strip = np.zeros((height_px, SCALE_WIDTH_PX, 3), dtype=np.uint8)
+    unit_lines = PRESSURE_UNIT.replace(" per ", " per\n").splitlines()  # "N per" / "taxel"
+    line_h = _text_mask("Ng").shape[0] + 1
+    header = len(unit_lines) * line_h + 4
+    if height_px < header + 3 * line_h:  # too small for words: the bar alone
+        header, ticks = 1, False
+    else:
+        ticks = True
+        for i, line in enumerate(unit_lines):
+            _blit_text(strip, line, 4, 2 + i * line_h, box=False)
+    top = header + line_h // 2 if ticks else header
+    bottom = max(height_px - 1 - line_h // 2, top + 1)
+    rows = np.arange(top, bottom + 1)
+    levels = np.round((bottom - rows) / (bottom - top) * 255.0).astype(np.intp)
+    strip[top : bottom + 1, 4:14] = _viridis_lut()[levels][:, None, :]
+    if ticks:
+        for value, row in ((max_n, top), (max_n / 2, (top + bottom) // 2), (0.0, bottom)):
+            strip[row, 14:18] = _TEXT_RGB
+            _blit_text(strip, f"{value:.3g}", 20, row - line_h // 2, box=False)
+    strip.setflags(write=False)
+    return strip
+
+
+def pressure_panel(pressure: NDArray[np.floating], height_px: int, max_n: float = 0.5) -> RGBImage:
+    """:func:`pressure_image` with what a reader needs to read it: each map captioned with its
+    pad (:data:`PAD_LABELS`, bottom left) and a colour scale on the right (0 … ``max_n`` in
+    :data:`PRESSURE_UNIT`), :data:`SCALE_WIDTH_PX` wide. Pure numpy per frame (the text masks
+    and the scale are drawn once and cached)."""
+    panel = pressure_image(pressure, height_px, max_n)
+    _, rows, cols = np.shape(pressure)
+    pad_w = max(1, round(cols * height_px / rows))
+    sep_w = panel.shape[1] - 2 * pad_w
+    for label, x0 in zip(PAD_LABELS, (0, pad_w + sep_w), strict=True):
+        mask = _text_mask(label)
+        if mask.shape[0] + 6 <= height_px and mask.shape[1] + 6 <= pad_w:
+            _blit_text(panel, label, x0 + 4, height_px - mask.shape[0] - 4)
+    return np.concatenate([panel, _scale_strip(height_px, float(max_n))], axis=1)
+
+
 def _check_rgb(image: NDArray[np.generic], what: str) -> RGBImage:
     arr = np.asarray(image)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[0] < 1 or arr.shape[1] < 1:
@@ -107,13 +192,14 @@ def compose_frame(
     max_n: float = 0.5,
 ) -> RGBImage:
     """One video frame: ``scene_rgb`` (H × W × 3 uint8) on the left, the pressure panel of
-    :func:`pressure_image` (same height H, colour scale ``[0, max_n]`` N) on the right.
+    :func:`pressure_panel` (same height H: the two maps captioned "left pad" / "right pad" and
+    their colour scale ``[0, max_n]`` N per taxel) on the right.
 
     A non-empty ``label`` (one line, e.g. ``"t = 1.25 s  reward 0.3"``) is drawn in Pillow's
     default font at the top-left corner over a dark box so it stays legible on any background.
     """
     scene = _check_rgb(scene_rgb, "scene_rgb")
-    panel = pressure_image(pressure, scene.shape[0], max_n)
+    panel = pressure_panel(pressure, scene.shape[0], max_n)
     frame = np.concatenate([scene, panel], axis=1)
     if label:
         frame = _draw_label(frame, label)

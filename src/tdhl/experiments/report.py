@@ -259,6 +259,10 @@ def write_report(body: dict[str, Any], root: Path) -> None:
         f"Command: `{body['command']}` — date {body['date']}. Preset `{body['preset']['name']}`: "
         f"{body['preset']['description']}",
         "",
+        f"Code version `{body.get('code_version', '?')}`; {body.get('cells', '?')} cells, of "
+        f"which {body.get('reused_cells', 0)} were reused from an earlier run of the same code "
+        "and files (a cell's key covers the code version and the policy files it reads).",
+        "",
         "Every measured number below comes from this run. The `paper` columns are the paper's "
         "reported values, shown as targets only. Success CIs: Wilson 95 %; p-values: two-sided "
         "Welch t-tests against TDHL-RL on per-trial values. The SOTA-inspired rows of Table 5 "

@@ -4,9 +4,15 @@ evaluated by this code, then reported (:mod:`tdhl.experiments.report`).
 The grid is a list of *cells*. A train cell runs ``tdhl train`` for one algorithm row on one task
 and seed; an eval cell runs ``tdhl eval`` on one scenario (default disturbances, the stress test,
 unseen objects) with the policy of its train cell (or a calibration agent). Every cell lives in
-``OUT/cells/<key>/`` where ``key`` is a hash of the cell's whole config, and is finished once its
-``result.json`` exists (written atomically). Running the same command again therefore skips
-finished cells, and an interrupted train cell resumes from its checkpoint.
+``OUT/cells/<key>/`` where ``key`` is a hash of everything its result depends on — the cell's
+whole config, the package's code version (:func:`tdhl.provenance.code_version`: the source, the
+catalog, the tuned values) and the content of a shipped policy it reads — and is finished once
+its ``result.json`` exists (written atomically). Running the same command again therefore skips
+finished cells (the report says how many were reused), an interrupted train cell resumes from
+its checkpoint, and a changed policy file or code is never served from an old cell.
+
+One Ctrl-C (or SIGTERM) stops the run within seconds: the workers are terminated, finished
+cells stay, and the same command goes on from them.
 
 Cells run in ``--workers`` processes at once (each cell single-process: one env, one core), or
 as Ray tasks (``--backend ray``: a local instance with ``--workers`` CPUs, or the cluster at
@@ -27,7 +33,7 @@ import shutil
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -36,7 +42,15 @@ from typing import Any
 import yaml
 
 from tdhl.agents.registry import FLAT_ALGOS, base_config
-from tdhl.util import atomic_write_json, die_with_parent, lists_to_tuples
+from tdhl.experiments import progress as prog
+from tdhl.provenance import code_version, file_digest
+from tdhl.util import (
+    Interrupted,
+    atomic_write_json,
+    interrupt_signum,
+    lists_to_tuples,
+    spawning_workers,
+)
 
 
 @dataclass(frozen=True)
@@ -243,7 +257,12 @@ class TrainCell:
 
     @property
     def key(self) -> str:
-        return "train-" + _key(asdict(self))
+        return "train-" + _key({**asdict(self), "code": code_version()})
+
+    @property
+    def work(self) -> float:
+        """Progress units of the cell: control ticks."""
+        return float(self.steps)
 
 
 @dataclass(frozen=True)
@@ -266,12 +285,16 @@ class EvalCell:
 
     @property
     def key(self) -> str:
-        fields = asdict(self)
-        # Fields added later leave the keys of earlier runs' cells as they were at default.
-        for name, default in (("checkpoint", None), ("eval_seed", 0)):
-            if fields[name] == default:
-                del fields[name]
+        fields: dict[str, Any] = {**asdict(self), "code": code_version()}
+        if self.checkpoint is not None:  # a shipped policy: keyed by its content
+            path = policies_dir() / self.checkpoint
+            fields["policy_sha256"] = file_digest(path) if path.is_file() else "missing"
         return "eval-" + _key(fields)
+
+    @property
+    def work(self) -> float:
+        """Progress units of the cell: trials."""
+        return float(self.trials)
 
 
 @dataclass
@@ -409,12 +432,12 @@ def _cell_lock(folder: Path) -> Iterator[None]:
 
 
 def run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
-    with _cell_lock(Path(root) / "cells" / cell.key):
+    with _cell_lock(Path(root) / "cells" / cell.key), prog.tagged(cell.key):
         return _run_train_cell(cell, root)
 
 
 def run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
-    with _cell_lock(Path(root) / "cells" / cell.key):
+    with _cell_lock(Path(root) / "cells" / cell.key), prog.tagged(cell.key):
         return _run_eval_cell(cell, root)
 
 
@@ -505,41 +528,97 @@ def _expected_cost(cell: Any) -> float:
     return work * (3.0 if cell.algo in FLAT_ALGOS else 1.0)
 
 
+def _label(cell: Any) -> str:
+    scenario = getattr(cell, "scenario", None)
+    return f"{cell.row} / {cell.task}" + (f" / {scenario}" if scenario else "")
+
+
+def cached(cells: Sequence[Any], root: str) -> list[bool]:
+    """Which of ``cells`` are finished in ``root`` (their results will be reused)."""
+    return [_result_path(Path(root), c.key).exists() for c in cells]
+
+
 def _run_all(
     fn: Callable[[Any, str], dict[str, Any]],
     cells: Sequence[Any],
     root: str,
     workers: int,
-    progress: Callable[[str], None],
+    progress: prog.Progress,
 ) -> list[dict[str, Any]]:
+    """Run the unfinished ``cells`` (``workers`` processes at once) and return every cell's
+    result, the finished ones read back. On SIGINT/SIGTERM the workers are terminated at once
+    and :class:`~tdhl.util.Interrupted` says how many cells are kept."""
     results: list[dict[str, Any] | None] = [None] * len(cells)
-    todo = [i for i, c in enumerate(cells) if not _result_path(Path(root), c.key).exists()]
+    done_before = cached(cells, root)
+    todo = [i for i, finished in enumerate(done_before) if not finished]
     for i, c in enumerate(cells):
-        if i not in todo:
+        if done_before[i]:
             results[i] = fn(c, root)
-    if todo and workers > 1:
-        # Longest first, so the pool's last minutes are not one long cell beside an idle core.
-        todo.sort(key=lambda i: -_expected_cost(cells[i]))
-        with ProcessPoolExecutor(
-            workers, mp_context=mp.get_context("spawn"), initializer=die_with_parent
-        ) as pool:
-            futures = {pool.submit(fn, cells[i], root): i for i in todo}
-            for fut in as_completed(futures):
-                i = futures[fut]
-                results[i] = fut.result()
-                progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
-    else:
-        for i in todo:
-            results[i] = fn(cells[i], root)
-            progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
+    finished = 0
+    try:
+        if todo and workers > 1:
+            # Longest first, so the pool's last minutes are not one long cell beside an idle
+            # core.
+            todo.sort(key=lambda i: -_expected_cost(cells[i]))
+            ctx = mp.get_context("spawn")
+            channel = ctx.Queue()
+            pool = ProcessPoolExecutor(
+                workers, mp_context=ctx, initializer=prog.init_worker, initargs=(channel,)
+            )
+            try:
+                with spawning_workers():  # ProcessPoolExecutor spawns on submit
+                    futures = {pool.submit(fn, cells[i], root): i for i in todo}
+                pending = set(futures)
+                while pending:
+                    done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+                    prog.drain(channel, progress)
+                    for fut in done:
+                        i = futures[fut]
+                        results[i] = fut.result()
+                        finished += 1
+                        progress.finish(cells[i].key, cells[i].work, _label(cells[i]))
+            except BaseException:
+                _kill_pool(pool)
+                raise
+            pool.shutdown(wait=True)
+        else:
+            with prog.local_sink(progress):
+                for i in todo:
+                    results[i] = fn(cells[i], root)
+                    finished += 1
+                    progress.finish(cells[i].key, cells[i].work, _label(cells[i]))
+    except KeyboardInterrupt as exc:
+        progress.close()
+        kept = sum(done_before) + finished
+        inner = f" ({exc.kept})" if isinstance(exc, Interrupted) else ""
+        raise Interrupted(
+            f"kept {kept} finished cells of {len(cells)} in {Path(root) / 'cells'}{inner}; "
+            "run the same command again to go on from them",
+            interrupt_signum(exc),
+        ) from None
     return [r for r in results if r is not None]
+
+
+def _kill_pool(pool: ProcessPoolExecutor) -> None:
+    """Stop a process pool now: cancel the queued cells and terminate the running ones (their
+    checkpoints are written atomically, so a resumed cell goes on from the last one)."""
+    processes = list(getattr(pool, "_processes", {}).values())
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        with contextlib.suppress(Exception):
+            proc.join(timeout=5.0)
+            if proc.is_alive():
+                proc.kill()
 
 
 def _run_all_ray(
     fn: Callable[[Any, str], dict[str, Any]],
     cells: Sequence[Any],
     root: str,
-    progress: Callable[[str], None],
+    progress: prog.Progress,
 ) -> list[dict[str, Any]]:
     """Each unfinished cell as a Ray task (1 CPU); results come back to the driver. The run
     folder must be on storage every node sees (the cells write their checkpoints there)."""
@@ -554,11 +633,22 @@ def _run_all_ray(
             todo.append(i)
     remote = ray.remote(num_cpus=1)(fn)
     pending = {remote.remote(cells[i], root): i for i in todo}
-    while pending:
-        done, _ = ray.wait(list(pending), num_returns=1)
-        i = pending.pop(done[0])
-        results[i] = ray.get(done[0])
-        progress(f"{cells[i].key} {cells[i].row} / {cells[i].task}")
+    try:
+        while pending:
+            done, _ = ray.wait(list(pending), num_returns=1)
+            i = pending.pop(done[0])
+            results[i] = ray.get(done[0])
+            progress.finish(cells[i].key, cells[i].work, _label(cells[i]))
+    except KeyboardInterrupt as exc:
+        for ref in pending:
+            with contextlib.suppress(Exception):
+                ray.cancel(ref, force=True)
+        progress.close()
+        raise Interrupted(
+            f"kept the finished cells in {Path(root) / 'cells'}; run the same command again "
+            "to go on from them",
+            interrupt_signum(exc),
+        ) from None
     return [r for r in results if r is not None]
 
 
@@ -588,19 +678,22 @@ def check_backend(backend: str, address: str | None) -> None:
         raise ValueError("--address applies to --backend ray")
 
 
-def progress_printer(total: int, enabled: bool) -> Callable[[str], None]:
-    """A callback that prints ``[n/total new cells, wall s] label`` on stderr per finished
-    cell (nothing when not ``enabled``)."""
-    count = [0]
-    wall0 = time.perf_counter()
-
-    def tick(label: str) -> None:
-        count[0] += 1
-        if enabled:
-            elapsed = time.perf_counter() - wall0
-            print(f"[{count[0]}/{total} new cells, {elapsed:.0f} s] {label}", file=sys.stderr)
-
-    return tick
+def phase_progress(
+    cells: Sequence[Any], root: str, desc: str, unit: str, enabled: bool
+) -> prog.Progress:
+    """A :class:`~tdhl.experiments.progress.Progress` over the work of ``cells`` not yet
+    finished in ``root``, with a first line saying how many are reused."""
+    finished = cached(cells, root)
+    new = [c for c, f in zip(cells, finished, strict=True) if not f]
+    if enabled and cells:
+        print(
+            f"{desc}: {len(new)} cells to run, {sum(finished)} reused from {root}",
+            file=sys.stderr,
+            flush=True,
+        )
+    bar = prog.Progress(sum(c.work for c in new), desc, unit, enabled=enabled and bool(new))
+    bar.items_total = len(new)
+    return bar
 
 
 def reproduce(
@@ -634,21 +727,35 @@ def run_preset(
     for stale in root.rglob(".*.tmp"):  # a killed writer's temp file (its target is intact)
         stale.unlink(missing_ok=True)
     cells = plan(preset, rows)
-    tick = progress_printer(len(cells.train) + len(cells.evals), progress)
+    reused = sum(cached(cells.train, str(root))) + sum(cached(cells.evals, str(root)))
+
+    def phases() -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+        out = []
+        for fn, group, desc, unit in (
+            (run_train_cell, cells.train, "training", "ticks"),
+            (run_eval_cell, cells.evals, "evaluation", "trials"),
+        ):
+            bar = phase_progress(group, str(root), desc, unit, progress)
+            try:
+                if backend == "ray":
+                    out.append(_run_all_ray(fn, group, str(root), bar))
+                else:
+                    out.append(_run_all(fn, group, str(root), workers, bar))
+            finally:
+                bar.close()
+        return out[0], out[1]
 
     if backend == "ray":
         started = _ray_init(workers, address)
         try:
-            trains = _run_all_ray(run_train_cell, cells.train, str(root), tick)
-            evals = _run_all_ray(run_eval_cell, cells.evals, str(root), tick)
+            trains, evals = phases()
         finally:
             if started:
                 import ray
 
                 ray.shutdown()
     else:
-        trains = _run_all(run_train_cell, cells.train, str(root), workers, tick)
-        evals = _run_all(run_eval_cell, cells.evals, str(root), workers, tick)
+        trains, evals = phases()
     from tdhl.experiments.report import write_report
 
     curves = []
@@ -665,6 +772,9 @@ def run_preset(
             f"--out {out}"
         ),
         "date": time.strftime("%Y-%m-%d"),
+        "code_version": code_version(),
+        "cells": len(cells.train) + len(cells.evals),
+        "reused_cells": reused,
         "train": trains,
         "eval": evals,
         "curves": curves,

@@ -9,7 +9,7 @@ from typing import Any
 
 from tdhl.experiments.evaluate import wilson_ci95
 from tdhl.sim.catalog import load_catalog
-from tdhl.util import cap_threads
+from tdhl.util import Interrupted, cap_threads, interrupt_signum, worker_init
 
 _CELL: Any = None
 _CATALOG_PATH: str | None = None
@@ -24,6 +24,11 @@ def _init_worker(catalog_path: str | None, object_set: str, disturbance: str = "
     _CELL = GraspPlaceCell(
         load_catalog(catalog_path), object_set=object_set, disturbance=disturbance
     )
+
+
+def _pool_init(catalog_path: str | None, object_set: str, disturbance: str) -> None:
+    worker_init()  # ignore SIGINT, die with the parent: the parent stops the pool
+    _init_worker(catalog_path, object_set, disturbance)
 
 
 def _run_one(job: tuple[str, int]) -> dict[str, object]:
@@ -55,11 +60,14 @@ def run_scripted_grid(
             if progress:
                 print(f"[{i + 1}/{len(jobs)}] {job[0]} seed {job[1]}", file=sys.stderr)
     else:
-        with ProcessPoolExecutor(
+        from tdhl.experiments.reproduce import _kill_pool
+
+        pool = ProcessPoolExecutor(
             max_workers=workers,
-            initializer=_init_worker,
+            initializer=_pool_init,
             initargs=(catalog_path, object_set, disturbance),
-        ) as pool:
+        )
+        try:
             for i, ep in enumerate(pool.map(_run_one, jobs)):
                 episodes.append(ep)
                 if progress:
@@ -67,6 +75,13 @@ def run_scripted_grid(
                         f"[{i + 1}/{len(jobs)}] {ep['object_name']} seed {ep['seed']}",
                         file=sys.stderr,
                     )
+        except KeyboardInterrupt as exc:
+            _kill_pool(pool)
+            raise Interrupted(
+                f"stopped after {len(episodes)} of {len(jobs)} episodes; nothing was written",
+                interrupt_signum(exc),
+            ) from None
+        pool.shutdown()
     summary = summarise(episodes, object_set)
     summary["disturbance"] = disturbance
     return summary

@@ -14,24 +14,55 @@ The run folder ``--out DIR`` holds:
 
 A killed run (even by SIGKILL) loses at most the round in progress: ``--resume`` reloads
 ``checkpoint.pt`` and goes on to the same ``--steps`` total; because every episode is seeded by
-its index, the resumed run ends with the same weights as an uninterrupted one.
+its index, the resumed run ends with the same weights as an uninterrupted one. A fresh run
+writes its checkpoint before the first round, so there is always one to resume from.
+
+Ctrl-C (SIGINT) or SIGTERM stops a run within seconds: TDHL-RL terminates its rollout workers
+and keeps the last checkpoint; a flat baseline stops at the next control tick and saves (a
+second signal, or a stop that takes over :data:`FLAT_STOP_GRACE_S`, keeps the last periodic
+checkpoint instead). Either way ``run.json`` records the kept state and
+:class:`~tdhl.util.Interrupted` says what was kept and the command that resumes. A start
+removes the temp files (``.NAME.XXXXXXXX.tmp``) a killed writer left in the run folder.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
+import json
 import os
+import re
+import shlex
+import signal
 import sys
+import threading
+import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 from tdhl.agents.registry import LEARNED_ALGOS as TRAINABLE_ALGOS
-from tdhl.util import atomic_write_json, atomic_write_text
+from tdhl.experiments.progress import report as report_progress
+from tdhl.util import (
+    Interrupted,
+    atomic_write_json,
+    atomic_write_text,
+    interrupt_signum,
+    is_disk_full,
+)
 
-FLAT_SAVE_EVERY = 20_000
-"""Flat baselines: control ticks between two checkpoints."""
+FLAT_SAVE_EVERY = 5_000
+"""Flat baselines: at most this many control ticks between two checkpoints (about 17 s)..."""
+FLAT_SAVE_EVERY_S = 30.0
+"""... and at most this much wall time, whichever comes first."""
+FLAT_STOP_GRACE_S = 2.0
+"""Flat baselines: how long a SIGINT/SIGTERM waits for the learner to reach the next control tick
+(a PPO update can take a while) before it stops at once, keeping the last periodic
+checkpoint."""
+TEMP_FILE = re.compile(r"^\..+\.[a-z0-9_]{8}\.tmp$")
+"""The temp files of :func:`tdhl.util.atomic_write_bytes` (``.NAME.XXXXXXXX.tmp``)."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +148,87 @@ def train(config: TrainConfig) -> dict[str, Any]:
     return _train_tdhl(config)
 
 
+def clean_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temp files a killed atomic writer left in ``folder`` (only names matching
+    :data:`TEMP_FILE`, not in sub-folders); returns what was removed."""
+    removed: list[Path] = []
+    root = Path(folder)
+    if not root.is_dir():
+        return removed
+    for entry in root.iterdir():
+        if TEMP_FILE.match(entry.name) and entry.is_file() and not entry.is_symlink():
+            with contextlib.suppress(FileNotFoundError):
+                entry.unlink()
+                removed.append(entry)
+    return removed
+
+
+def resume_command(config: TrainConfig) -> str:
+    """The ``tdhl train`` command line that resumes ``config``'s run (same algo, task, seed,
+    budget, scenario and overrides)."""
+    parts = ["tdhl", "train", "--algo", config.algo, "--task", config.task]
+    parts += ["--out", str(config.out), "--steps", str(config.steps)]
+    if config.seed != 0:
+        parts += ["--seed", str(config.seed)]
+    if config.disturbance != "default":
+        parts += ["--disturbance", config.disturbance]
+    if config.object_set is not None:
+        parts += ["--object-set", config.object_set]
+    if config.objects is not None:
+        parts += ["--objects", config.objects]
+    for key, value in config.agent.items():
+        parts += ["--set", f"{key}={json.dumps(value)}"]
+    return " ".join(shlex.quote(p) for p in [*parts, "--resume"])
+
+
+def _kept(config: TrainConfig, ckpt: Path, ticks: int, episodes: int) -> str:
+    return (
+        f"kept {ckpt} ({ticks:,} of {config.steps:,} ticks, {episodes:,} "
+        f"episode{'' if episodes == 1 else 's'}); "
+        f"resume: {resume_command(config)}"
+    )
+
+
+@contextlib.contextmanager
+def _disk_full_is_clear(config: TrainConfig, ckpt: Path) -> Iterator[None]:
+    """A full disk while saving: one :class:`~tdhl.agents.checkpoint.StorageFullError` naming
+    the file, saying what is intact and how to go on."""
+    try:
+        yield
+    except OSError as exc:
+        if not is_disk_full(exc):
+            raise
+        from tdhl.agents.checkpoint import StorageFullError
+
+        name = exc.filename or ckpt
+        if ckpt.exists():
+            then = f"the previous checkpoint {ckpt} is intact; free some space, then resume: "
+            then += resume_command(config)
+        else:
+            then = "no checkpoint was written yet; free some space and run the command again"
+        message = f"the disk is full: {name} was not written; {then}"
+        raise StorageFullError(exc.errno, message, str(name)) from None
+
+
+def _refuse_changed(ckpt: Path, changed: list[tuple[str, Any, Any]]) -> None:
+    """``--resume`` with values that differ from the checkpoint's: one error naming each field
+    with the checkpoint's and the requested value."""
+    changed = [(k, saved, asked) for k, saved, asked in changed if saved != asked]
+    if changed:
+        saved = ", ".join(f"{k} {v!r}" for k, v, _ in changed)
+        asked = ", ".join(f"{k} {w!r}" for k, _, w in changed)
+        raise ValueError(
+            f"--resume: {ckpt} was trained with {saved}; this command asks for {asked} "
+            "(resume with the run's own --algo/--task/--seed/--set, or train into a new --out)"
+        )
+
+
+def _config_changes(saved: dict[str, Any], asked: dict[str, Any]) -> list[tuple[str, Any, Any]]:
+    norm = {k: list(v) if isinstance(v, tuple) else v for k, v in saved.items()}
+    want = {k: list(v) if isinstance(v, tuple) else v for k, v in asked.items()}
+    return [(k, norm.get(k), want.get(k)) for k in sorted(set(norm) | set(want))]
+
+
 def _check_out(config: TrainConfig, ckpt: Path) -> None:
     if ckpt.exists() and not config.resume:
         raise FileExistsError(
@@ -149,25 +261,34 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     try:
         if config.resume:
             agent = TDHLAgent.load(ckpt, env, workers=config.workers)
-            if agent.seed != config.seed or agent.config != agent_config:
-                raise ValueError(
-                    f"--resume: {ckpt} was trained with seed {agent.seed} and config "
-                    f"{agent.config.to_dict()}; this command asks for seed {config.seed} and "
-                    f"{agent_config.to_dict()}"
-                )
+            changes = [("seed", agent.seed, config.seed)]
+            changes += _config_changes(agent.config.to_dict(), agent_config.to_dict())
+            _refuse_changed(ckpt, changes)
         else:
             agent = TDHLAgent(env, agent_config, seed=config.seed, workers=config.workers)
         out.mkdir(parents=True, exist_ok=True)
+        clean_temp_files(out)
+        saved = asdict(agent.progress)
+
+        def save(a: TDHLAgent) -> None:
+            nonlocal saved
+            with _disk_full_is_clear(config, ckpt):
+                a.save(ckpt)
+                saved = asdict(a.progress)
+                a.save(out / "policy.pt", with_training=False)
+                atomic_write_text(out / "curve.csv", _csv(a.curve))
+                atomic_write_text(out / "updates.csv", _csv(a.update_log))
+
+        if not config.resume:  # a checkpoint from the start: an interrupt never leaves none
+            save(agent)
         writer = _tensorboard(out / "tb", purge_step=agent.progress.episodes)
         bar = _progress_bar(config, agent.progress.low_level_steps)
         logged_updates = len(agent.update_log)
 
         def on_round(a: TDHLAgent, trajs: list[Any]) -> None:
             nonlocal logged_updates
-            a.save(ckpt)
-            a.save(out / "policy.pt", with_training=False)
-            atomic_write_text(out / "curve.csv", _csv(a.curve))
-            atomic_write_text(out / "updates.csv", _csv(a.update_log))
+            save(a)
+            report_progress(sum(int(t.ticks.sum()) for t in trajs))  # a reproduce/tune bar
             if writer is not None:
                 for row in a.curve[-len(trajs) :]:
                     writer.add_scalar("episode/reward", row["reward"], row["episode"])
@@ -184,11 +305,27 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
                 bar.set_postfix(ep=a.progress.episodes, succ=f"{sum(recent) / len(recent):.2f}")
                 bar.refresh()
 
-        agent.learn(config.steps, callback=on_round)
-        if writer is not None:
-            writer.close()
-        if bar is not None:
-            bar.close()
+        try:
+            agent.learn(config.steps, callback=on_round)
+        except KeyboardInterrupt as exc:  # the workers are gone; the last checkpoint stays
+            kept = _kept(config, ckpt, saved["low_level_steps"], saved["episodes"])
+            _write_interrupted(
+                out,
+                config,
+                interrupt_signum(exc),
+                env_id=env_id,
+                env_kwargs=env_kwargs(config, agent_config.adaptive),
+                agent_config=agent.config.to_dict(),
+                progress=saved,
+                checkpoint=str(ckpt),
+                policy=str(out / "policy.pt"),
+            )
+            raise Interrupted(kept, interrupt_signum(exc)) from None
+        finally:
+            if writer is not None:
+                writer.close()
+            if bar is not None:
+                bar.close()
         recent = [r["success"] for r in agent.curve[-50:]]
         summary: dict[str, Any] = {
             **asdict(config),
@@ -201,10 +338,19 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
             "checkpoint": str(ckpt),
             "policy": str(out / "policy.pt"),
         }
-        atomic_write_json(out / "run.json", summary)
+        with _disk_full_is_clear(config, ckpt):
+            atomic_write_json(out / "run.json", summary)
         return summary
     finally:
         env.close()
+
+
+def _write_interrupted(out: Path, config: TrainConfig, signum: int, **fields: Any) -> None:
+    """``run.json`` of an interrupted run: what was run and the state that was kept (best
+    effort: a full disk must not hide the interrupt)."""
+    summary = {**asdict(config), **fields, "interrupted": signal.Signals(signum).name}
+    with contextlib.suppress(OSError):
+        atomic_write_json(out / "run.json", summary)
 
 
 def _tensorboard(path: Path, purge_step: int) -> Any:
@@ -272,10 +418,10 @@ def read_curve(path: str | os.PathLike[str], missing_ok: bool = False) -> list[d
 
 def _train_flat(config: TrainConfig) -> dict[str, Any]:
     """DQN / PPO / Single-Modal RL on the flat env (one process; ``workers`` is not used).
-    Checkpoints every :data:`FLAT_SAVE_EVERY` ticks; ``--resume`` reloads the model and the
-    normaliser (DQN without its replay buffer, so a resumed DQN run is not bit-identical to an
-    uninterrupted one)."""
-    import time
+    Checkpoints every :data:`FLAT_SAVE_EVERY` ticks or :data:`FLAT_SAVE_EVERY_S` seconds,
+    whichever comes first; ``--resume`` reloads the model and the normaliser (DQN without its
+    replay buffer, so a resumed DQN run is not bit-identical to an uninterrupted one) and
+    refuses an algo, task, seed or ``--set`` other than the checkpoint's."""
     from dataclasses import replace
 
     import gymnasium as gym
@@ -305,25 +451,52 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
     env = gym.make(env_id, **kwargs)
     try:
         if config.resume:
+            meta = FlatBaselineAgent.read_meta(ckpt)
+            changes = [("algo", meta["algo"], config.algo), ("seed", meta["seed"], config.seed)]
+            if meta["task"] is not None:  # recorded since checkpoints say what they hold
+                changes.append(("task", meta["task"], config.task))
+            if meta["algo"] == config.algo:  # another algo: its whole config differs, say that
+                changes += _config_changes(asdict(meta["config"]), asdict(agent_config))
+            _refuse_changed(ckpt, changes)
             agent = FlatBaselineAgent.load(ckpt, env)
         else:
             agent = FlatBaselineAgent(config.algo, env, agent_config, seed=config.seed)
         out.mkdir(parents=True, exist_ok=True)
+        clean_temp_files(out)
         curve = read_curve(out / "curve.csv", missing_ok=True) if config.resume else []
         wall_offset = curve[-1]["wall_s"] if curve else 0.0
         writer = _tensorboard(out / "tb", purge_step=len(curve))
         bar = _progress_bar(config, int(agent.model.num_timesteps))
         t0 = time.perf_counter()
+        saved = {"ticks": int(agent.model.num_timesteps), "episodes": len(curve), "at": t0}
 
         def save() -> None:
-            agent.save(ckpt)
-            agent.save(out / "policy.zip")
-            atomic_write_text(out / "curve.csv", _csv(curve))
+            with _disk_full_is_clear(config, ckpt):
+                agent.save(ckpt)
+                saved.update(ticks=int(agent.model.num_timesteps), episodes=len(curve))
+                agent.save(out / "policy.zip")
+                atomic_write_text(out / "curve.csv", _csv(curve))
+            saved["at"] = time.perf_counter()
             if writer is not None:
                 writer.flush()
 
+        def summary_fields() -> dict[str, Any]:
+            return {
+                "env_id": env_id,
+                "env_kwargs": kwargs,
+                "agent_config": asdict(agent.config),
+                "checkpoint": str(ckpt),
+                "policy": str(out / "policy.zip"),
+            }
+
+        if not config.resume:  # a checkpoint from the start: an interrupt never leaves none
+            save()
+        stop = _StopRequest(FLAT_STOP_GRACE_S)
+
         class _Log(BaseCallback):
             def _on_step(self) -> bool:
+                if stop.signum is not None:  # SIGINT/SIGTERM: end learn() at this tick
+                    return False
                 steps = int(self.model.num_timesteps)
                 for info in self.locals.get("infos", []):
                     if "episode" in info:
@@ -338,25 +511,42 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
                         if writer is not None:
                             writer.add_scalar("episode/reward", row["reward"], row["episode"])
                             writer.add_scalar("episode/success", row["success"], row["episode"])
-                if steps % FLAT_SAVE_EVERY == 0:
+                due = steps - saved["ticks"] >= FLAT_SAVE_EVERY
+                if due or time.perf_counter() - saved["at"] >= FLAT_SAVE_EVERY_S:
                     save()
-                if bar is not None and steps % 100 == 0:
-                    bar.n = min(steps, config.steps)
-                    bar.refresh()
+                if steps % 100 == 0:
+                    report_progress(100)  # a reproduce/tune bar
+                    if bar is not None:
+                        bar.n = min(steps, config.steps)
+                        bar.refresh()
                 return True
 
-        agent.learn(config.steps, callback=_Log())
-        save()
-        if writer is not None:
-            writer.close()
-        if bar is not None:
-            bar.close()
+        signum: int | None = None
+        try:
+            try:
+                with stop:
+                    agent.learn(config.steps, callback=_Log())
+                if stop.signum is not None:  # stopped at a tick: the state is whole, save it
+                    save()
+            except KeyboardInterrupt as exc:  # a second signal: keep the last periodic save
+                signum = interrupt_signum(exc)
+            else:
+                signum = stop.signum
+            if signum is not None:
+                progress = {"episodes": saved["episodes"], "low_level_steps": saved["ticks"]}
+                _write_interrupted(out, config, signum, **summary_fields(), progress=progress)
+                kept = _kept(config, ckpt, int(saved["ticks"]), int(saved["episodes"]))
+                raise Interrupted(kept, signum) from None
+            save()
+        finally:
+            if writer is not None:
+                writer.close()
+            if bar is not None:
+                bar.close()
         recent = [r["success"] for r in curve[-50:]]
         summary: dict[str, Any] = {
             **asdict(config),
-            "env_id": env_id,
-            "env_kwargs": kwargs,
-            "agent_config": asdict(agent.config),
+            **summary_fields(),
             "progress": {
                 "episodes": len(curve),
                 "low_level_steps": int(agent.model.num_timesteps),
@@ -364,10 +554,59 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
                 "wall_s": wall_offset + time.perf_counter() - t0,
             },
             "recent_success_rate": sum(recent) / len(recent) if recent else None,
-            "checkpoint": str(ckpt),
-            "policy": str(out / "policy.zip"),
         }
-        atomic_write_json(out / "run.json", summary)
+        with _disk_full_is_clear(config, ckpt):
+            atomic_write_json(out / "run.json", summary)
         return summary
     finally:
         env.close()
+
+
+class _StopRequest:
+    """While active (``with``): the first SIGINT/SIGTERM only records its number (``signum``),
+    so that flat training can stop at the next control tick with a whole model; a second one,
+    or the first after ``grace_s`` without a stop, goes to the handler that was installed
+    before (the CLI's: KeyboardInterrupt / Terminated). Only signals whose handler is a Python
+    callable are deferred, and only in the main thread: an ignored SIGINT (a pool worker)
+    stays ignored and a default SIGTERM still ends the process."""
+
+    def __init__(self, grace_s: float) -> None:
+        self.grace_s = grace_s
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+        self._timer: threading.Timer | None = None
+        self._active = False
+
+    def __enter__(self) -> _StopRequest:
+        self._active = True
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                handler = signal.getsignal(sig)
+                if callable(handler):
+                    self._previous[int(sig)] = handler
+                    signal.signal(sig, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if not self._active:  # the grace timer fired as learning ended: it stopped anyway
+            return
+        if self.signum is None:
+            self.signum = signum
+            main = threading.main_thread().ident
+            assert main is not None
+            # a real signal to this thread after the grace time (it interrupts a blocking call)
+            self._timer = threading.Timer(self.grace_s, signal.pthread_kill, (main, signum))
+            self._timer.daemon = True
+            self._timer.start()
+            return
+        self._previous[signum](signum, frame)
+
+    def __exit__(self, *exc: object) -> None:
+        self._active = False
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer.join()
+            time.sleep(0)  # a signal the timer raised is handled (and ignored) here, not later
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        self._previous.clear()

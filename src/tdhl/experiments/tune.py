@@ -45,7 +45,7 @@ from tdhl.experiments.reproduce import (
     _run_all,
     check_backend,
     load_tuned,
-    progress_printer,
+    phase_progress,
     run_eval_cell,
     run_train_cell,
 )
@@ -212,11 +212,19 @@ def tune_grid(
     trials = plan_tune(algo, task, grid)
     root = Path(out)
     root.mkdir(parents=True, exist_ok=True)
-    tick = progress_printer(2 * len(trials), progress)
     if backend == "ray":
         _run_ray_tune(trials, str(root), workers, address)
-    trains = _run_all(run_train_cell, [t for _, t, _ in trials], str(root), workers, tick)
-    vals = _run_all(run_eval_cell, [v for _, _, v in trials], str(root), workers, tick)
+    phases = []
+    for fn, cells, desc, unit in (
+        (run_train_cell, [t for _, t, _ in trials], "training", "ticks"),
+        (run_eval_cell, [v for _, _, v in trials], "validation", "trials"),
+    ):
+        bar = phase_progress(cells, str(root), desc, unit, progress)
+        try:
+            phases.append(_run_all(fn, cells, str(root), workers, bar))
+        finally:
+            bar.close()
+    trains, vals = phases
     records = []
     for (combo, train, val), tr, ev in zip(trials, trains, vals, strict=True):
         records.append(

@@ -21,6 +21,7 @@ from tdhl.features.modalities import (
     ModalFeatures,
     TactileFeatureExtractor,
     modality_slices,
+    normalize_modalities,
     pressure_features,
 )
 from tdhl.features.signal import (
@@ -46,6 +47,7 @@ __all__ = [
     "band_energies",
     "dominant_frequency_hz",
     "modality_slices",
+    "normalize_modalities",
     "power_spectrum",
     "pressure_features",
     "split_modalities",

@@ -93,6 +93,40 @@ Vec32 = NDArray[np.float32]
 MODALITIES: tuple[str, ...] = ("pressure", "texture", "temperature")
 """Modality names in the order of the paper's ``F = [F_p, F_t, F_T]``."""
 
+
+def normalize_modalities(value: object, name: str = "modalities") -> tuple[str, ...]:
+    """``value`` as a tuple of distinct names from :data:`MODALITIES`.
+
+    Takes a tuple or list of names, or one string: a name (``"pressure"`` → ``("pressure",)``)
+    or comma-separated names (``"pressure,texture"``). Raises :class:`ValueError` naming
+    ``name``, the value and the known names.
+    """
+    shown: object = value
+    if isinstance(value, str):
+        names: tuple[object, ...] = tuple(part.strip() for part in value.split(","))
+    elif isinstance(value, (tuple, list)):
+        names = tuple(value)
+    else:
+        raise ValueError(
+            f"{name}={value!r} is not a modality name or a list of them; "
+            f"known: {', '.join(MODALITIES)}"
+        )
+    unknown = [m for m in names if m not in MODALITIES]
+    if not names or unknown or len(set(names)) != len(names):
+        why = (
+            f"unknown {', '.join(map(repr, unknown))}"
+            if unknown
+            else "names repeat"
+            if names
+            else "empty"
+        )
+        raise ValueError(
+            f"{name}={shown!r}: {why}; give a non-empty set of distinct names from "
+            f"{', '.join(MODALITIES)} (one name, a comma-separated string or a list)"
+        )
+    return tuple(str(m) for m in names)
+
+
 N_PRESSURE_FEATURES = 9
 PRESSURE_FEATURE_NAMES: tuple[str, ...] = (
     "force_n",
@@ -281,8 +315,9 @@ class FeatureConfig:
         if isinstance(self.bands_hz, list):
             bands = [tuple(b) if isinstance(b, list) else b for b in self.bands_hz]
             object.__setattr__(self, "bands_hz", tuple(bands))
-        if isinstance(self.modalities, list):
-            object.__setattr__(self, "modalities", tuple(self.modalities))
+        # A list (e.g. from YAML) or one name as a string; unknown names are refused here.
+        mods = normalize_modalities(self.modalities, "FeatureConfig.modalities")
+        object.__setattr__(self, "modalities", mods)
 
         def bad(name: str, why: str) -> ValueError:
             return ValueError(f"FeatureConfig.{name} {why}, got {getattr(self, name)!r}")
@@ -337,16 +372,6 @@ class FeatureConfig:
             isinstance(self.min_frequency_hz, int | float) and 0 <= self.min_frequency_hz < nyq
         ):
             raise bad("min_frequency_hz", f"must satisfy 0 ≤ min_frequency_hz < {nyq:g} Hz")
-        mods = self.modalities
-        if (
-            not isinstance(mods, tuple)
-            or len(mods) == 0
-            or len(set(mods)) != len(mods)
-            or any(m not in MODALITIES for m in mods)
-        ):
-            raise bad(
-                "modalities", f"must be a non-empty tuple of distinct names from {MODALITIES}"
-            )
 
 
 @dataclass(frozen=True)
@@ -527,7 +552,9 @@ class TactileFeatureExtractor:
         cbuf[:size] = tw
         cbuf[size : size + n_bins] = tw_half
         self._buf, self._cbuf, self._iprm = buf, cbuf, iprm
-        self._state = buf[iprm[kn.I_O_Z_SLOW] : iprm[kn.I_O_SUMS]]  # filter states and windows
+        # Filter states and windows, then the work space: all of it is zero in a new extractor,
+        # and reset() makes it so again.
+        self._state = buf[iprm[kn.I_O_Z_SLOW] :]
         self._tick = kn.extractor_tick
 
     @staticmethod
@@ -583,6 +610,7 @@ class TactileFeatureExtractor:
         self._slow.fill(0.0)
         self._fast.fill(0.0)
         self._state.fill(0.0)
+        self._out.fill(0.0)
         self._n_updates = 0
 
     def update_vector(self, frame: TactileFrame) -> Vec32:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -20,18 +19,35 @@ import numpy as np
 import pybullet
 from numpy.typing import NDArray
 
+from tdhl.limits import Range, check_snr_db
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.grid import PAD_FACE_Z_M
 from tdhl.sensors.suite import PadRef, SuiteConfig, TactileSuite
 from tdhl.sim.bodies import BodyBuilder, object_extents, quat_matrix, rest_orientation
 from tdhl.sim.catalog import Catalog, ObjectSpec, load_catalog
 from tdhl.sim.robot import PAD_FRICTION
-from tdhl.sim.ur5e import PAD_SIZE_M, PAD_THICKNESS_M
+from tdhl.sim.ur5e import GRIP_FORCE_MAX_N, PAD_SIZE_M, PAD_THICKNESS_M
 from tdhl.sim.world import World, WorldConfig
 
 Array = NDArray[np.float64]
 
 CONTROL_HZ = 100
+
+# The bench's inputs, each within a physical range (a refusal names it, the value and the range):
+FORCE_N = Range(0.5, GRIP_FORCE_MAX_N, "N")
+"""Press force: up to the gripper's 235 N maximum (a pad never feels more from a grasp), down to
+0.5 N, where the array still reads a flat face's total within 1 % (spread over all 1,024 taxels
+it is a few ADC counts each; at 0.1 N the reading is 22 % low, lost in the quantisation). Below
+the gripper's 3 N minimum grip is still physical: the light first touch of a grasp."""
+SLIDE_SPEED_M_S = Range(0.0, 0.5, "m/s")
+"""Slide speed of the pad under the object: 0 (no slide) to half the UR5e's 1 m/s tool-speed
+limit; the slips the tasks see stay below 0.1 m/s."""
+DURATION_S = Range(2.0 / CONTROL_HZ, 60.0, "s")
+"""Recording length: at least two 10 ms control ticks (the first frame is read before the press
+reaches the pad, so one tick records 0 N), at most a minute (6,000 pressure frames, 60,000 film
+samples)."""
+CONTACT_XY_M = Range(-PAD_SIZE_M / 2, PAD_SIZE_M / 2, "m")
+"""Offset of the object over the pad face, each axis: within the 20 mm pad, else it misses it."""
 CARRIAGE_MASS_KG = 1.0
 """Mass of the pad's carriage: a light pad against a constrained object makes the solver stall
 the slide on high-friction materials (the motor loses to the contact), a heavy carriage does not."""
@@ -128,8 +144,9 @@ class ProbeBench:
         config: SuiteConfig | None = None,
         seed: int = 0,
     ) -> None:
-        if not (math.isfinite(normal_force) and 0 < normal_force <= 500):
-            raise ValueError(f"probe normal_force must be in (0, 500] N, got {normal_force}")
+        FORCE_N.check("probe normal_force", normal_force)
+        for v in contact_xy_m:
+            CONTACT_XY_M.check("probe contact_xy_m", v, "(each axis, over the pad face)")
         self.spec = spec
         self.normal_force = normal_force
         self.world = world = World(WorldConfig(gravity_m_s2=0.0))
@@ -208,13 +225,23 @@ def probe(
 
     ``orientation`` (xyzw) defaults to the object's resting orientation (its flat side down);
     ``contact_xy_m`` shifts the object over the pad face (pad frame, m).
+
+    Inputs outside their physical ranges raise :class:`ValueError` naming the range:
+    ``normal_force`` :data:`FORCE_N` (0.5–235 N), ``slide_speed`` :data:`SLIDE_SPEED_M_S`
+    (0–0.5 m/s), ``duration`` :data:`DURATION_S` (0.02–60 s), ``noise_snr_db``
+    :data:`~tdhl.limits.SNR_DB` (0–60 dB) or None, ``contact_xy_m`` within the pad (±10 mm).
     """
-    if not (math.isfinite(normal_force) and 0 < normal_force <= 500):
-        raise ValueError(f"probe normal_force must be in (0, 500] N, got {normal_force}")
-    if not (math.isfinite(slide_speed) and 0 <= slide_speed <= 0.5):
-        raise ValueError(f"probe slide_speed must be in [0, 0.5] m/s, got {slide_speed}")
-    if not (math.isfinite(duration) and 0 < duration <= 60):
-        raise ValueError(f"probe duration must be in (0, 60] s, got {duration}")
+    # Every input against its range (FORCE_N ... say why) before the catalog or the world.
+    FORCE_N.check("probe normal_force", normal_force)
+    SLIDE_SPEED_M_S.check("probe slide_speed", slide_speed)
+    DURATION_S.check("probe duration", duration)
+    check_snr_db("probe noise_snr_db", noise_snr_db)
+    for v in contact_xy_m:
+        CONTACT_XY_M.check("probe contact_xy_m", v, "(each axis, over the pad face)")
+    if slide_speed > 0:
+        Range(0.0, max(0.0, duration - 1.0 / CONTROL_HZ), "s").check(
+            "probe slide_start_s", slide_start_s, "(the slide must start within the recording)"
+        )
     spec = _resolve(obj, objects)
     cfg = dataclasses.replace(config or SuiteConfig(), noise_snr_db=noise_snr_db)
     with ProbeBench(

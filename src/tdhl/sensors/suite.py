@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.limits import check_snr_db
 from tdhl.sensors import _kernels as kn
 from tdhl.sensors.calibration import load_calibration
 from tdhl.sensors.channels import FastChannels
@@ -105,15 +106,13 @@ class SuiteConfig:
     slip: SlipConfig = field(default_factory=SlipConfig)
     """Slip estimator."""
     noise_snr_db: float | None = None
-    """SNR of every channel's Gaussian noise (dB); None: noise off (20 "real", 10 stress)."""
+    """SNR of every channel's Gaussian noise (dB, 0–60); None: noise off (20 "real", 10 stress)."""
     kinematics_hz: float = 100.0
     """Rate at which contact-point slip velocities are sampled (held in between)."""
 
     def __post_init__(self) -> None:
-        if self.noise_snr_db is not None and not math.isfinite(self.noise_snr_db):
-            raise ValueError(
-                f"SuiteConfig.noise_snr_db must be finite or None, got {self.noise_snr_db}"
-            )
+        # 0–60 dB: below 0 the noise drowns the signal (see tdhl.limits.SNR_DB).
+        check_snr_db("SuiteConfig.noise_snr_db", self.noise_snr_db)
 
 
 @dataclass(frozen=True)

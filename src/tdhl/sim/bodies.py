@@ -142,6 +142,12 @@ class BodyBuilder:
     def cached_shape_count(self) -> int:
         return len(self._collision) + len(self._visual)
 
+    def adopt_caches(self, other: BodyBuilder) -> None:
+        """Use ``other``'s shape caches (its world's physics server replaced this one's: the
+        shapes cached here are gone with the old server)."""
+        self._collision = dict(other._collision)
+        self._visual = dict(other._visual)
+
     def _create(self, part: PartSpec, *, visual: bool) -> int:
         c = self.world.client
         s = part.size

@@ -24,7 +24,11 @@ Shape conventions (object frame, z up, matching PyBullet where PyBullet has the 
   ``scale`` instead of ``size`` (either a number or three numbers; default 1).
 
 Errors in a catalog file raise :class:`CatalogError` whose message names the file,
-the object (or material) and the field.
+the object (or material) and the field. Every number must lie in a physical range (the
+constants ``FRICTION`` … ``MASS_KG`` below say why each): material properties, each part
+dimension (2 mm–0.25 m), and the whole object, which must fit the gripper's 85 mm stroke
+where a top grasp closes on it and weigh 5 g to what the arm and a grip can hold
+(:func:`max_holdable_mass_kg`).
 """
 
 from __future__ import annotations
@@ -45,6 +49,15 @@ import yaml
 from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
+from tdhl.limits import Range
+from tdhl.sim.ur5e import (
+    GRIP_FORCE_MAX_N,
+    GRIP_FORCE_MIN_N,
+    GRIPPER_MASS_KG,
+    GRIPPER_STROKE_M,
+    PAYLOAD_KG,
+)
+
 __all__ = [
     "MATERIAL_CLASSES",
     "SHAPES",
@@ -55,6 +68,7 @@ __all__ = [
     "PartSpec",
     "default_catalog_path",
     "load_catalog",
+    "max_holdable_mass_kg",
     "read_obj_vertices",
 ]
 
@@ -102,6 +116,75 @@ _OBJECT_KEYS: tuple[str, ...] = ("name", "tags", "parts", *_PART_KEYS)
 _TOP_KEYS: tuple[str, ...] = ("materials", "objects")
 
 
+# --------------------------------------------------------------------------- physical ranges
+# What a catalog entry may say, from physics and the hardware (a UR5e with a 2F-85-like gripper,
+# tdhl.sim.ur5e). Every value of the shipped catalog lies well inside; a refusal names the file,
+# the entry, the field, the value and the range.
+
+FRICTION = Range(0.0, 2.0, "")
+"""Coulomb μ against the pad. 0 is frictionless (an object only such parts touch cannot be held:
+see the mass bound); soft rubber on clean smooth surfaces reaches about 2, beyond which Coulomb
+friction no longer describes the contact (it is adhesion)."""
+DENSITY_KG_M3 = Range(10.0, 22600.0, "kg/m^3")
+"""From expanded-polystyrene packaging foam (10–30 kg/m³; lighter solids are aerogels) to osmium
+(22,590 kg/m³, the densest element)."""
+EFFUSIVITY = Range(20.0, 65000.0, "W s^0.5/(m^2 K)")
+"""sqrt(k·ρ·c): from polystyrene foam (≈ 30) to diamond (≈ 62,700; copper, the highest metal
+the pad meets, ≈ 37,100)."""
+TEMPERATURE_C = Range(-30.0, 100.0, "°C")
+"""Surface temperature: −30 °C is the rated minimum of thin-film (FSR-type) force sensors and
+below freezer goods (−18 °C); 100 °C is boiling water (a hot mug). Colder or hotter objects
+are outside what a tactile pad's silicone skin and film sensors are rated to touch."""
+ROUGHNESS_UM = Range(0.0, 100.0, "µm")
+"""Ra: from an optical polish (≈ 0.01 µm) to the roughest cast or flame-cut finishes (≈ 50 µm);
+beyond 100 µm the relief is shape, not roughness."""
+TEXTURE_PERIOD_MM = Range(0.01, 10.0, "mm")
+"""Lay spacing: at the 5 mm/s slip speed the tasks count, a 0.01 mm period vibrates at 500 Hz,
+the Nyquist limit of the 1 kHz vibration channel (finer lays alias); above 10 mm (half the 20 mm
+pad) a ridge is a shape feature, not a texture."""
+STIFFNESS_N_M = Range(1e2, 1e9, "N/m")
+"""Contact stiffness seen by the pad: from soft foam (≈ 1e2 N/m) to hardened steel on a small
+contact (≈ 1e9 N/m)."""
+MAX_FORCE_N = Range(GRIP_FORCE_MIN_N, math.inf, "N")
+"""Damage force: at least the gripper's 3 N minimum grip, else every grasp crushes the object.
+No upper bound (above the 235 N maximum grip the object simply cannot be crushed)."""
+RESTITUTION = Range(0.0, 1.0, "")
+"""Coefficient of restitution: 0 (plastic impact) to 1 (elastic)."""
+
+LENGTH_M = Range(0.002, 0.25, "m")
+"""Every length of a part (box sides, heights, lengths, a mesh's scaled extents). 2 mm: about 3
+taxels of the array's 0.625 mm pitch, and 13 physics steps of fingers closing at their 0.15 m/s
+top speed (0.15 mm per 1 kHz step: a 0.1 mm part is crossed within one step and tunnels).
+0.25 m: the TCP rises to 0.50 m and the tasks approach 0.10 m above an object and lift it
+0.15 m, so 0.25 m is the tallest object they can reach over and carry, whichever side it rests
+on."""
+RADIUS_M = Range(LENGTH_M.lo / 2, LENGTH_M.hi / 2, "m")
+"""Radii: half of :data:`LENGTH_M` (the diameter is the length)."""
+MASS_KG = Range(0.001, PAYLOAD_KG - GRIPPER_MASS_KG, "kg")
+"""An object's mass (density × volume). 1 g: a tenth of a pad's 10 g, below the lightest body the
+tasks hold (SlipperyVibration's thin glass shells, 3–7 g, grasped and carried in its tests and
+runs); a 0.1 g body between the 80 g fingers is a mass ratio the solver does not resolve. The
+top is the UR5e's 5 kg payload less the 0.925 kg gripper; a lower top applies where friction
+limits it (:func:`max_holdable_mass_kg`)."""
+GRAVITY_M_S2 = 9.81
+
+
+def max_holdable_mass_kg(parts: Sequence[PartSpec]) -> tuple[float, float, float]:
+    """(mass, μ, grip) of the heaviest object a two-pad grip can hold by one of ``parts``.
+
+    Two pads pressing with F hold a weight up to 2·μ·F; F is at most the gripper's 235 N and at
+    most the part's damage force (a harder grip crushes it). The best part is taken: the check
+    must not refuse an object that one grasp could hold.
+    """
+    best = (0.0, 0.0, 0.0)
+    for part in parts:
+        grip = min(GRIP_FORCE_MAX_N, part.material.max_force_n)
+        mass = 2.0 * part.material.friction * grip / GRAVITY_M_S2
+        if mass > best[0]:
+            best = (mass, part.material.friction, grip)
+    return best
+
+
 class CatalogError(ValueError):
     """A catalog file, entry or lookup is invalid; the message says where and why."""
 
@@ -119,19 +202,34 @@ class _FieldError(CatalogError):
 
 
 def _check_range(
-    name: str, value: float, low: float, high: float | None = None, *, low_open: bool = False
+    name: str,
+    value: float,
+    low: float,
+    high: float | None = None,
+    *,
+    low_open: bool = False,
+    unit: str = "",
+    label: str = "",
 ) -> None:
-    """Raise :class:`_FieldError` unless ``value`` is finite and within the bounds."""
+    """Raise :class:`_FieldError` unless ``value`` is finite and within the bounds; the reason
+    reads ``"[label ]must be in [low, high] unit, got value"``."""
+    what = f"{label} " if label else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise _FieldError(name, f"must be a finite number, got {value!r}")
+        raise _FieldError(name, f"{what}must be a finite number, got {value!r}")
     below = value <= low if low_open else value < low
     above = high is not None and value > high
     if below or above:
-        if high is None:
+        if high is None or math.isinf(high):
             bound = f"> {low:g}" if low_open else f">= {low:g}"
         else:
             bound = f"in {'(' if low_open else '['}{low:g}, {high:g}]"
-        raise _FieldError(name, f"must be {bound}, got {value:g}")
+        units = f" {unit}" if unit else ""
+        raise _FieldError(name, f"{what}must be {bound}{units}, got {value:g}")
+
+
+def _check_in(name: str, value: float, bounds: Range, label: str = "") -> None:
+    """:func:`_check_range` against a closed :class:`~tdhl.limits.Range`."""
+    _check_range(name, value, bounds.lo, bounds.hi, unit=bounds.unit, label=label)
 
 
 @dataclass(frozen=True)
@@ -170,15 +268,16 @@ class Material:
     def _validate(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise _FieldError("name", f"must be a non-empty string, got {self.name!r}")
-        _check_range("friction", self.friction, 0.0, 2.0)
-        _check_range("density", self.density, 0.0, low_open=True)
-        _check_range("effusivity", self.effusivity, 0.0, low_open=True)
-        _check_range("temperature_c", self.temperature_c, -273.15)
-        _check_range("roughness_um", self.roughness_um, 0.0)
-        _check_range("texture_period_mm", self.texture_period_mm, 0.0, low_open=True)
-        _check_range("stiffness", self.stiffness, 0.0, low_open=True)
-        _check_range("max_force_n", self.max_force_n, 0.0, low_open=True)
-        _check_range("restitution", self.restitution, 0.0, 1.0)
+        # The physical ranges above (FRICTION ... RESTITUTION) say why each bound.
+        _check_in("friction", self.friction, FRICTION)
+        _check_in("density", self.density, DENSITY_KG_M3)
+        _check_in("effusivity", self.effusivity, EFFUSIVITY)
+        _check_in("temperature_c", self.temperature_c, TEMPERATURE_C)
+        _check_in("roughness_um", self.roughness_um, ROUGHNESS_UM)
+        _check_in("texture_period_mm", self.texture_period_mm, TEXTURE_PERIOD_MM)
+        _check_in("stiffness", self.stiffness, STIFFNESS_N_M)
+        _check_in("max_force_n", self.max_force_n, MAX_FORCE_N)
+        _check_in("restitution", self.restitution, RESTITUTION)
         if self.material_class not in MATERIAL_CLASSES:
             raise _FieldError(
                 "class",
@@ -225,6 +324,14 @@ class PartSpec:
                 raise _FieldError("mesh", f"mesh file not found: {self.mesh}")
         elif self.mesh is not None:
             raise _FieldError("mesh", f"only for shape 'mesh', not {self.shape!r}")
+        # Every dimension within what the gripper and the workspace handle (LENGTH_M, RADIUS_M).
+        if self.shape == "mesh":
+            low, high = self.aabb()
+            for axis, lo_v, hi_v in zip("xyz", low, high, strict=True):
+                _check_in("size", hi_v - lo_v, LENGTH_M, f"mesh extent along {axis} (OBJ × scale)")
+        else:
+            for entry, v in zip(SIZE_FIELDS[self.shape], self.size, strict=True):
+                _check_in("size", v, RADIUS_M if entry == "radius" else LENGTH_M, entry)
 
     def mesh_vertices(self) -> NDArray[np.float64]:
         """Scaled OBJ vertices relative to the part centre, metres (mesh shape only)."""
@@ -305,6 +412,48 @@ class ObjectSpec:
             raise _FieldError("tags", "must be a non-empty list of strings")
         if not self.parts:
             raise _FieldError("parts", "must hold at least one part")
+        self._check_graspable()
+
+    def _check_graspable(self) -> None:
+        """The whole object against the gripper: fits the workspace (:data:`LENGTH_M`), fits
+        between the fingers (the 85 mm stroke) and weighs what the arm and a grip can hold."""
+        where = "size" if len(self.parts) == 1 else "parts"
+        low, high = self.aabb()
+        extents = [h - lo for lo, h in zip(low, high, strict=True)]
+        if max(extents) > LENGTH_M.hi:
+            shown = " × ".join(f"{e:g}" for e in extents)
+            raise _FieldError(
+                where,
+                f"the object's extent {shown} m exceeds {LENGTH_M.hi:g} m (the tallest object "
+                "the tasks can reach over and lift within the 0.50 m workspace)",
+            )
+        # A top grasp closes across the narrower horizontal extent of the resting object; every
+        # shape but a lone mesh rests in its catalog frame (a lone capsule on its side, which
+        # keeps that extent), a lone mesh on its largest facet: there any axis may end up across.
+        lone_mesh = len(self.parts) == 1 and self.parts[0].shape == "mesh"
+        grasp = min(extents) if lone_mesh else min(extents[0], extents[1])
+        if grasp > GRIPPER_STROKE_M:
+            raise _FieldError(
+                where,
+                f"the object is {grasp:g} m across where a top grasp closes on it, wider than "
+                f"the gripper's {GRIPPER_STROKE_M:g} m stroke (accepted: {LENGTH_M.lo:g}–"
+                f"{GRIPPER_STROKE_M:g} m)",
+            )
+        mass = self.mass_kg()
+        holdable, mu, grip = max_holdable_mass_kg(self.parts)
+        top = min(MASS_KG.hi, holdable)
+        if not MASS_KG.lo <= mass <= top:
+            if mass < MASS_KG.lo:
+                why = "lighter than half a 10 g pad, PyBullet's solver jitters it out of a grasp"
+            elif top == MASS_KG.hi:
+                why = f"the UR5e's {PAYLOAD_KG:g} kg payload less the {GRIPPER_MASS_KG:g} kg tool"
+            else:
+                why = f"the most a grip holds: 2·μ·F/g with μ = {mu:g}, F = {grip:g} N"
+            raise _FieldError(
+                where,
+                f"mass {mass:g} kg (density × volume) is outside {MASS_KG.lo:g}–{top:.4g} kg "
+                f"({why})",
+            )
 
     def mass_kg(self) -> float:
         """Total mass, kg."""
@@ -599,7 +748,8 @@ def _parse_part(
             mesh=mesh,
         )
     except _FieldError as exc:
-        raise error(exc.field_name, exc.reason) from None
+        named = "scale" if exc.field_name == "size" and "scale" in entry else exc.field_name
+        raise error(named, exc.reason) from None
 
 
 def _parse_tags(ctx: _Context, entry: Mapping[str, Any]) -> tuple[str, ...]:
@@ -656,7 +806,10 @@ def _parse_object(
             parts.append(_parse_part(ctx, prefix, raw_part, materials, folder))
     else:
         parts = [_parse_part(ctx, "", entry, materials, folder)]
-    return ObjectSpec(name=name, tags=tags, parts=tuple(parts))
+    try:
+        return ObjectSpec(name=name, tags=tags, parts=tuple(parts))
+    except _FieldError as exc:  # the whole object's checks (extent, grasp width, mass)
+        raise ctx.error(exc.field_name, exc.reason) from None
 
 
 def _read_yaml(path: Path) -> object:

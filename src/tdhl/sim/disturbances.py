@@ -16,6 +16,7 @@ import numpy as np
 import pybullet
 from numpy.typing import NDArray
 
+from tdhl.limits import WIND_M_S, Range, check_speed_range
 from tdhl.sim.world import World
 
 Array = NDArray[np.float64]
@@ -23,13 +24,27 @@ Array = NDArray[np.float64]
 AIR_DENSITY_KG_M3 = 1.204  # dry air at 20 °C, sea level
 DRAG_COEFFICIENT = 1.05  # a cube face-on (Hoerner, Fluid-Dynamic Drag); spheres ≈ 0.47
 
+GUST_SIGMA_M_S = Range(0.0, 10.0, "m/s")
+"""Gust standard deviation: turbulence intensity (σ over the mean) is 10–30 % even in a storm,
+so 10 m/s is 40 % of the 25 m/s bound on the wind itself (:data:`~tdhl.limits.WIND_M_S`)."""
+GUST_TIME_CONSTANT_S = Range(0.01, 60.0, "s")
+"""Gust correlation time: 0.01 s is the gust state's update period (10 physics steps at 1 kHz;
+shorter and the Euler step of the OU process overshoots the mean), 60 s two episode lengths
+(longer and a gust never relaxes within an episode)."""
+DIRECTION_DRIFT_RAD_S = Range(0.0, 2 * math.pi, "rad/√s")
+"""Wind direction random walk: at 2π rad/√s it turns a full circle a second, no longer a wind."""
+DRAG_COEFFICIENT_RANGE = Range(0.0, 2.5, "")
+"""C_d of bluff bodies: 0 turns drag off, 0.04 a streamlined body, ≈ 2 a flat plate broadside
+(Hoerner); nothing a gripper holds exceeds that."""
+
 
 @dataclass(frozen=True)
 class WindConfig:
     """Wind model settings."""
 
     speed_range_m_s: tuple[float, float] = (0.0, 5.0)
-    """Range of the episode's mean wind speed, and hard bounds of the gusting speed (m/s)."""
+    """Range of the episode's mean wind speed, and hard bounds of the gusting speed (m/s), within
+    :data:`~tdhl.limits.WIND_M_S` (0–25 m/s)."""
     gust_sigma_m_s: float = 1.0
     """Stationary standard deviation of the OU gust around the mean (m/s)."""
     gust_time_constant_s: float = 0.5
@@ -40,13 +55,12 @@ class WindConfig:
     """C_d of the exposed objects."""
 
     def __post_init__(self) -> None:
-        lo, hi = self.speed_range_m_s
-        if not (0.0 <= lo <= hi) or not math.isfinite(hi):
-            raise ValueError(
-                f"WindConfig.speed_range_m_s must satisfy 0 <= lo <= hi, got {self.speed_range_m_s}"
-            )
-        if self.gust_sigma_m_s < 0 or self.gust_time_constant_s <= 0:
-            raise ValueError("WindConfig.gust_sigma_m_s must be >= 0 and gust_time_constant_s > 0")
+        # Physical ranges (see GUST_SIGMA_M_S ... and tdhl.limits.WIND_M_S for the reasons).
+        check_speed_range("WindConfig.speed_range_m_s", self.speed_range_m_s, WIND_M_S)
+        GUST_SIGMA_M_S.check("WindConfig.gust_sigma_m_s", self.gust_sigma_m_s)
+        GUST_TIME_CONSTANT_S.check("WindConfig.gust_time_constant_s", self.gust_time_constant_s)
+        DIRECTION_DRIFT_RAD_S.check("WindConfig.direction_drift_rad_s", self.direction_drift_rad_s)
+        DRAG_COEFFICIENT_RANGE.check("WindConfig.drag_coefficient", self.drag_coefficient)
 
 
 DEFAULT_WIND = WindConfig()
@@ -285,6 +299,15 @@ class MovingObstacle:
 
     def stop(self) -> None:
         self.world.remove_hook(self._hook)
+
+    def park(self) -> None:
+        """Put the drive constraint back to the park position and force it was built with.
+        Call it with a world restore: PyBullet's ``restoreState`` restores the box but not the
+        constraint, which would otherwise pull the box back towards the last episode's chord
+        while the next scene settles."""
+        self.world.client.changeConstraint(
+            self._constraint, list(self.PARK_XYZ), maxForce=self.config.max_push_force_n
+        )
 
     def pivot(self, t_s: float) -> Array | None:
         """Commanded position at ``t_s``, or None while parked."""

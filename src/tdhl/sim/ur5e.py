@@ -85,6 +85,9 @@ GRIP_FORCE_MAX_N = 235.0
 GRIP_SPEED_MIN_M_S = 0.020
 GRIP_SPEED_MAX_M_S = 0.150
 GRIPPER_MASS_KG = 0.925
+PAYLOAD_KG = 5.0
+"""Rated payload of the UR5e (Universal Robots datasheet), the tool included: with the gripper
+on, an object may weigh at most ``PAYLOAD_KG - GRIPPER_MASS_KG``."""
 PAD_SIZE_M = 0.020  # square pad face, side
 PAD_THICKNESS_M = 0.004
 #: Distance from the flange (tool0) to the centre of the pads along tool z: the TCP.

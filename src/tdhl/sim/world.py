@@ -9,7 +9,8 @@ so several worlds can live in one process and one per worker process.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -191,6 +192,54 @@ class World:
 
     def reset_clock(self) -> None:
         self._step_count = 0
+
+    # -- a new physics server under the same world ---------------------------------------------
+    @contextmanager
+    def vacate_server(self) -> Iterator[None]:
+        """Disconnect this world's physics server and keep its client id for the next one:
+        the first :class:`World` created inside the ``with`` block gets this world's id, so
+        :meth:`adopt_server` can hand that world's server to this one (PyBullet gives a new
+        connection the lowest free id; the lower free ids are held while the block runs)."""
+        if self._closed:
+            raise RuntimeError("this world is closed")
+        cid = self.client.client_id
+        pybullet.disconnect(physicsClientId=cid)
+        held: list[int] = []
+        try:
+            while True:
+                probe = pybullet.connect(pybullet.DIRECT)
+                if probe == cid:
+                    pybullet.disconnect(physicsClientId=probe)
+                    break
+                if probe < 0 or probe > cid:  # pragma: no cover - PyBullet's id allocation
+                    if probe >= 0:
+                        pybullet.disconnect(physicsClientId=probe)
+                    raise RuntimeError(f"could not get PyBullet client id {cid} back")
+                held.append(probe)
+            yield
+        except BaseException:
+            self._closed = True  # the server is gone and no other came
+            raise
+        finally:
+            for probe in held:
+                pybullet.disconnect(physicsClientId=probe)
+
+    def adopt_server(self, other: World) -> None:
+        """Take over ``other``'s physics server, built inside :meth:`vacate_server` (so on this
+        world's client id) by the same construction as this world's: same bodies, by name and
+        id. ``other`` is left closed without disconnecting (the server is this world's now)."""
+        if other.client.client_id != self.client.client_id:
+            raise RuntimeError(
+                f"the new server has client id {other.client.client_id}, this world "
+                f"{self.client.client_id}: build it inside vacate_server()"
+            )
+        if other._bodies != self._bodies:
+            raise RuntimeError(
+                f"the new server's bodies {other._bodies} are not this world's {self._bodies}"
+            )
+        other._closed = True
+        self._step_count = other._step_count
+        self._version += 1
 
     # -- lifetime ------------------------------------------------------------------------------
     def close(self) -> None:

@@ -39,11 +39,14 @@ from tdhl.features.modalities import (
     FeatureConfig,
     TactileFeatureExtractor,
     modality_slices,
+    normalize_modalities,
 )
+from tdhl.limits import LIGHTING_FACTOR, TIMEOUT_S, WIND_M_S, check_snr_db, check_speed_range
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.suite import SuiteConfig, TactileSuite
+from tdhl.sim.bodies import BodyBuilder
 from tdhl.sim.catalog import Catalog, load_catalog
-from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind, WindConfig
+from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
 from tdhl.sim.estimate import EstimatorConfig
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
@@ -96,14 +99,17 @@ class TaskSettings:
     """``none`` | ``default`` | ``stress`` (stress also switches to the ``stress`` objects and
     10 dB sensor noise unless those are given)."""
     noise_snr_db: float | str | None = "auto"
-    """Sensor SNR in dB; None turns noise off; ``"auto"``: per level (none: off, default 20 dB,
-    stress 10 dB)."""
+    """Sensor SNR in dB, within :data:`~tdhl.limits.SNR_DB` (0–60 dB: below 0 the noise drowns
+    the signal); None turns noise off; ``"auto"``: per level (none: off, default 20 dB, stress
+    10 dB)."""
     lighting: str | float = "normal"
-    """``normal`` | ``dim`` | ``dark`` or a factor ≥ 1 on the pose estimate's noise."""
+    """``normal`` | ``dim`` | ``dark`` or a factor in :data:`~tdhl.limits.LIGHTING_FACTOR`
+    (1–20) on the pose estimate's noise."""
     modalities: tuple[str, ...] = MODALITIES
-    """Tactile modalities the features include (subset of pressure, texture, temperature)."""
+    """Tactile modalities the features include (subset of pressure, texture, temperature); one
+    name as a plain string (``"pressure"``) or comma-separated names are accepted too."""
     timeout_s: float = 30.0
-    """Episode time limit (simulated s)."""
+    """Episode time limit (simulated s), within :data:`~tdhl.limits.TIMEOUT_S` (0.1–30 s)."""
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
@@ -114,62 +120,46 @@ class TaskSettings:
     plate only where the object rests stably, else on the table (DESIGN §5)."""
     wind_m_s: tuple[float, float] | None = None
     """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
-    scenario: e.g. 5–7 m/s, beyond the default level's 0–5); None: the level's."""
+    scenario: e.g. 5–7 m/s, beyond the default level's 0–5), within
+    :data:`~tdhl.limits.WIND_M_S` (0–25 m/s: a storm beyond); None: the level's."""
 
     def __post_init__(self) -> None:
-        if isinstance(self.modalities, (list, str)):
-            mods = (self.modalities,) if isinstance(self.modalities, str) else self.modalities
-            object.__setattr__(self, "modalities", tuple(mods))
+        # Every number is checked against its physical range (tdhl.limits says why each) here,
+        # before any simulator is built, so a refusal is instant.
+        try:
+            # "pressure" alone, a list, or tuple("pressure") split into letters by a caller
+            mods = normalize_modalities(self.modalities)
+            object.__setattr__(self, "modalities", mods)
+            check_snr_db("noise_snr_db", self.noise_snr_db, auto=True)
+            if self.wind_m_s is not None:
+                object.__setattr__(
+                    self, "wind_m_s", check_speed_range("wind_m_s", self.wind_m_s, WIND_M_S)
+                )
+            TIMEOUT_S.check("timeout_s", self.timeout_s)
+        except ValueError as exc:
+            raise TaskError(str(exc)) from None
         DisturbanceConfig.level(self.disturbance)  # raises naming the known levels
-        bad = [m for m in self.modalities if m not in MODALITIES]
-        if not self.modalities or bad or len(set(self.modalities)) != len(self.modalities):
-            raise TaskError(
-                f"TaskSettings.modalities must be a non-empty subset of {MODALITIES}, "
-                f"got {self.modalities!r}"
-            )
-        if isinstance(self.noise_snr_db, str) and self.noise_snr_db != "auto":
-            raise TaskError(
-                f"TaskSettings.noise_snr_db must be a number, None or 'auto', "
-                f"got {self.noise_snr_db!r}"
-            )
-        if isinstance(self.noise_snr_db, (int, float)) and not math.isfinite(self.noise_snr_db):
-            raise TaskError(f"TaskSettings.noise_snr_db must be finite, got {self.noise_snr_db}")
         if self.surface not in SURFACES:
             raise TaskError(f"TaskSettings.surface must be one of {SURFACES}, got {self.surface!r}")
-        if self.wind_m_s is not None:
-            try:
-                lo, hi = (float(v) for v in self.wind_m_s)
-            except (TypeError, ValueError):
-                raise TaskError(
-                    f"TaskSettings.wind_m_s must be a pair (lo, hi) in m/s, got {self.wind_m_s!r}"
-                ) from None
-            try:
-                WindConfig(speed_range_m_s=(lo, hi))  # the wind model's own range check
-            except ValueError:
-                raise TaskError(
-                    f"TaskSettings.wind_m_s must satisfy 0 <= lo <= hi, got {(lo, hi)}"
-                ) from None
-            if DisturbanceConfig.level(self.disturbance).wind is None:
-                raise TaskError("TaskSettings.wind_m_s needs a level with wind (default or stress)")
-            object.__setattr__(self, "wind_m_s", (lo, hi))
+        if self.wind_m_s is not None and DisturbanceConfig.level(self.disturbance).wind is None:
+            raise TaskError("TaskSettings.wind_m_s needs a level with wind (default or stress)")
         self.lighting_factor()  # validates
-        if not (math.isfinite(self.timeout_s) and self.timeout_s > 0):
-            raise TaskError(f"TaskSettings.timeout_s must be positive, got {self.timeout_s}")
 
     def lighting_factor(self) -> float:
         """The estimate-noise multiplier of :attr:`lighting`."""
+        known = ", ".join(LIGHTING_FACTORS)
         if isinstance(self.lighting, str):
             try:
                 return LIGHTING_FACTORS[self.lighting]
             except KeyError:
-                known = ", ".join(LIGHTING_FACTORS)
                 raise TaskError(
-                    f"unknown lighting {self.lighting!r}; known: {known} or a factor >= 1"
+                    f"unknown lighting {self.lighting!r}; known: {known}, "
+                    f"or a factor {LIGHTING_FACTOR}"
                 ) from None
-        value = float(self.lighting)
-        if not (math.isfinite(value) and value >= 1.0):
-            raise TaskError(f"TaskSettings.lighting factor must be >= 1, got {self.lighting}")
-        return value
+        try:
+            return LIGHTING_FACTOR.check("lighting", self.lighting, f"(or {known})")
+        except ValueError as exc:
+            raise TaskError(str(exc)) from None
 
     def snr_db(self) -> float | None:
         if self.noise_snr_db == "auto":
@@ -282,12 +272,18 @@ class SlipResponse:
         }
 
 
+_REBUILDING: list[Catalog] = []
+"""The catalog of the task being built again while Task._fresh_server runs (parsing it takes
+longer than building the scene)."""
+
+
 class TaskCell:
     """World + table + robot + LAEL + tactile suite + features + estimator + disturbances."""
 
     def __init__(self, settings: TaskSettings, default_object_set: str) -> None:
         self.settings = settings
-        self.catalog: Catalog = load_catalog(settings.objects)
+        # A rebuild (Task._fresh_server) reuses the catalog of the cell it rebuilds.
+        self.catalog: Catalog = _REBUILDING[-1] if _REBUILDING else load_catalog(settings.objects)
         tag = settings.object_set
         if tag is None:
             tag = "stress" if settings.disturbance == "stress" else default_object_set
@@ -333,6 +329,8 @@ class TaskCell:
         self._force_target_n: float | None = None
         self._flat_pose: Array | None = None
         self._flat_yaw = 0.0
+        self.used = False
+        """Whether an episode was started on this physics server (see Task.restore_cell)."""
 
     # -- lifetime ------------------------------------------------------------------------------
     def snapshot(self) -> None:
@@ -342,18 +340,26 @@ class TaskCell:
         self._clean_steps = self.world.step_count
 
     def restore(self, seed: int, sensor_stream: int) -> None:
-        """Back to the empty scene: robot home, sensors and features cleared, and the sensors'
-        synthesis and noise streams re-seeded from ``[seed, sensor_stream]`` — so an episode
-        depends on its seed alone, whatever ran in this world before."""
+        """Back to the empty scene: robot home, sensors, features, slip loop and disturbances
+        as a new cell has them, and the sensors' synthesis and noise streams re-seeded from
+        ``[seed, sensor_stream]``. With :meth:`Task.restore_cell` (a fresh physics server once
+        this one has run an episode) an episode depends on its seed alone, whatever ran before.
+        """
+        self.used = True
         for dist in (self.wind, self.obstacle):
             if dist is not None:
                 dist.stop()
+        if self.obstacle is not None:
+            self.obstacle.park()
         self.world.restore_state(self._clean_state, step_count=self._clean_steps)
         self.robot.reset()
         self.controller.reset()
         self.suite.reset()
         self.suite.rng, self.suite.noise_rng = np.random.default_rng([seed, sensor_stream]).spawn(2)
         self.features.reset()
+        self.slip_loop.config = SlipLoopConfig()
+        self.slip_loop.reset()
+        self.slip_response.reset()
         self.slip_loop_on = False
         self.frame = None
         self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
@@ -699,6 +705,12 @@ class Task(ABC):
     def done(self) -> bool:
         """Whether the episode is over (success or failure decided)."""
 
+    def time_limit_reached(self) -> bool:
+        """Whether the episode is over because its time limit (``TaskSettings.timeout_s``) ran
+        out — episode reason ``"timeout"``: a truncation in Gymnasium's terms, not a terminal
+        state (drop, crush, force limit, success... are)."""
+        return self.done() and self._info.get("reason") == "timeout"
+
     @abstractmethod
     def episode_info(self) -> dict[str, Any]:
         """The episode's metrics (DESIGN §5) once :meth:`done`; includes success and reason."""
@@ -754,6 +766,39 @@ class Task(ABC):
     def close(self) -> None:
         """Release the simulator (safe to call twice)."""
         self.cell.close()
+
+    def restore_cell(self, seed: int, sensor_stream: int) -> None:
+        """Start an episode's scene: :meth:`TaskCell.restore`, on a freshly built physics server
+        once this one has run an episode.
+
+        Why a new server: PyBullet's ``restoreState`` puts bodies, joints and the saved contact
+        points back, but not its collision-detection state (broadphase pairs, the contact
+        manifolds and their order, which decides the order the solver visits contacts in), nor
+        the joint reaction forces or user-constraint settings, and the solver's results depend
+        on them at the last bit, growing to visible differences within seconds of contact. A
+        server built by the same construction is in exactly the state a new env starts from, so
+        an episode depends on its seed alone. It costs one scene construction per reset (about
+        0.05 s; 0.25 s for PegInHole, which finds its staging pose with the LAEL).
+        """
+        if self._cell.used:
+            self._fresh_server()
+        self._cell.restore(seed, sensor_stream)
+
+    def _fresh_server(self) -> None:
+        """Swap a newly built physics server in under this task's objects (same client id, so
+        every object keeps talking through its client). The new server comes from building
+        this task again; of that copy's Python objects only its shape caches are kept."""
+        world = self._cell.world
+        _REBUILDING.append(self._cell.catalog)
+        try:
+            with world.vacate_server():
+                fresh = type(self)(self.settings, getattr(self, "config", None))  # type: ignore[call-arg]
+        finally:
+            _REBUILDING.pop()
+        world.adopt_server(fresh._cell.world)
+        for name, value in vars(self).items():
+            if isinstance(value, BodyBuilder):
+                value.adopt_caches(getattr(fresh, name))
 
     @property
     def option_names(self) -> tuple[str, ...]:

@@ -161,6 +161,8 @@ class GraspPlaceScene:
         for dist in (self.wind, self.obstacle):
             if dist is not None:
                 dist.stop()
+        if self.obstacle is not None:
+            self.obstacle.park()  # restoreState leaves the drive constraint where it was
         self.world.restore_state(self._clean_state, step_count=self._clean_steps)
         self.robot.reset()
         self.controller.reset()
@@ -493,7 +495,7 @@ class GraspPlaceTask(Task):
             cell.suite.detach(self._obj.body_id)
             cell.world.remove_body(self._obj.name)
             self._obj = None
-        cell.restore(seed, sensor_stream=4)
+        self.restore_cell(seed, sensor_stream=4)
         if spec is None:
             spec = cell.specs[int(rng.integers(len(cell.specs)))]
         metal = spec.material.material_class == "metal"

@@ -620,7 +620,7 @@ class PegInHoleTask(Task):
         rng_vision = np.random.default_rng([seed, 1])
         rng_grasp = np.random.default_rng([seed, 4])
         cell.world.remove_hook(self._hook_name)
-        cell.restore(seed, sensor_stream=5)
+        self.restore_cell(seed, sensor_stream=5)
         # Peg and hole.
         if spec is None:
             peg = self._pegs[int(rng_scene.integers(len(self._pegs)))]

@@ -437,7 +437,7 @@ class SlipperyVibrationTask(Task):
             cell.suite.detach(self._obj.body_id)
             cell.world.remove_body(self._obj.name)
             self._obj = None
-        cell.restore(seed, sensor_stream=4)
+        self.restore_cell(seed, sensor_stream=4)
         # The shaker's drive is a physics hook, outside the saved state: stop it before anything
         # steps, or the last episode's vibration would shake this one's settling ball.
         self.platform.set_vibration(0.0, 0.0)

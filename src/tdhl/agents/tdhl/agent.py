@@ -43,6 +43,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from tdhl.agents.checkpoint import CheckpointError, load_torch, unusable
 from tdhl.agents.tdhl.config import TDHLConfig
 from tdhl.agents.tdhl.network import (
     HPDLNetwork,
@@ -61,12 +62,15 @@ from tdhl.agents.tdhl.rollout import (
 )
 from tdhl.features.modalities import feature_index
 from tdhl.tasks.reward import RewardWeights
-from tdhl.util import atomic_write_bytes, cast_floats, die_with_parent
+from tdhl.util import atomic_write_bytes, cast_floats, spawning_workers, worker_init
 
 TRAIN_SEED_OFFSET = 1 << 40
 """Training episodes reset with seeds above this, so they never coincide with evaluation trials
 (``tdhl eval`` uses seed·1000003 + i)."""
 CHECKPOINT_FORMAT = 1
+CHECKPOINT_KIND = "readable TDHL-RL checkpoint"
+"""How the errors about an unusable checkpoint file name what it should have been."""
+_PAYLOAD_KEYS = ("format", "algo", "seed", "config", "meta", "net", "tactile_norm", "state_norm")
 
 
 @dataclass(frozen=True)
@@ -309,7 +313,7 @@ class TDHLAgent:
         if self.workers > 1:
             if self.env_fn is None:
                 raise ValueError("workers > 1 needs env_fn (or an env made by gymnasium.make)")
-            pool = mp.get_context("spawn").Pool(self.workers, initializer=die_with_parent)
+            pool = _spawn_pool(self.workers)
         try:
             while self.progress.low_level_steps < total_steps:
                 wall0 = time.perf_counter()
@@ -337,6 +341,12 @@ class TDHLAgent:
                     row["wall_s"] = round(self.progress.wall_s, 3)
                 if callback is not None:
                     callback(self, trajs)
+        except KeyboardInterrupt:  # Ctrl-C / SIGTERM: stop the workers now, do not wait for them
+            if pool is not None:
+                pool.terminate()
+                pool.join()
+                pool = None
+            raise
         finally:
             if pool is not None:
                 pool.close()
@@ -344,6 +354,32 @@ class TDHLAgent:
             else:
                 close_worker_envs()
         return self
+
+    def _bootstrap_values(
+        self, batch: list[Trajectory], tac: NDArray[np.float32], st: NDArray[np.float32]
+    ) -> NDArray[np.float32]:
+        """Per episode of ``batch``, the critic's value of the observation after its last
+        decision where the episode was cut (truncated), 0 where it ended in a terminal state.
+        The LSTM runs over the episode's (normalised) decisions ``tac``/``st`` and then that
+        observation, as it would have had the episode gone on."""
+        out = np.zeros(len(batch), np.float32)
+        cut = [k for k, t in enumerate(batch) if t.final_tactile is not None]
+        if not cut:
+            return out
+        t_ext = max(batch[k].length for k in cut) + 1
+        tac_x = np.zeros((len(cut), t_ext, tac.shape[2]), np.float32)
+        st_x = np.zeros((len(cut), t_ext, st.shape[2]), np.float32)
+        for i, k in enumerate(cut):
+            t, n = batch[k], batch[k].length
+            assert t.final_tactile is not None and t.final_state is not None
+            tac_x[i, :n], st_x[i, :n] = tac[k, :n], st[k, :n]
+            tac_x[i, n] = self.tactile_norm(t.final_tactile[None, :])[0]
+            st_x[i, n] = self.state_norm(t.final_state[None, :])[0]
+        with torch.no_grad():
+            _, v_x, _, _ = self.net(torch.from_numpy(tac_x), torch.from_numpy(st_x))
+        for i, k in enumerate(cut):
+            out[k] = float(v_x[i, batch[k].length])
+        return out
 
     def _update(self, batch: list[Trajectory]) -> None:
         cfg = self.config
@@ -374,7 +410,8 @@ class TDHLAgent:
         mask_t, act_t = torch.from_numpy(mask), torch.from_numpy(act)
         with torch.no_grad():
             _, values, _, _ = self.net(tac_t, st_t)
-        adv, ret = _gae(rew, values.numpy(), valid, cfg.gamma, cfg.gae_lambda)
+        bootstrap = self._bootstrap_values(batch, tac, st)
+        adv, ret = _gae(rew, values.numpy(), valid, cfg.gamma, cfg.gae_lambda, bootstrap)
         sel = valid > 0
         adv_n = (adv - adv[sel].mean()) / (adv[sel].std() + 1e-8)
         adv_t, ret_t = torch.from_numpy(adv_n * valid), torch.from_numpy(ret)
@@ -481,7 +518,7 @@ class TDHLAgent:
     def compact(src: str | os.PathLike[str], dest: str | os.PathLike[str]) -> Path:
         """A small copy of a checkpoint for shipping: no training state, network weights as
         float16 (``load`` casts them back)."""
-        data = torch.load(Path(src), map_location="cpu", weights_only=True)
+        data = _read_checkpoint(src)
         data.pop("training", None)
         data["net"] = cast_floats(data["net"], half=True)
         buf = io.BytesIO()
@@ -492,8 +529,11 @@ class TDHLAgent:
     def peek_config(path: str | os.PathLike[str]) -> TDHLConfig:
         """The config a checkpoint was trained with (e.g. to build its env: w/o AA runs the
         options without the slip loop)."""
-        data = torch.load(Path(path), map_location="cpu", weights_only=True)
-        return TDHLConfig.from_dict(data["config"])
+        data = _read_checkpoint(path)
+        try:
+            return TDHLConfig.from_dict(data["config"])
+        except (TypeError, ValueError, AttributeError) as exc:
+            raise unusable(path, CHECKPOINT_KIND, f"its config is malformed ({exc})") from None
 
     @classmethod
     def load(
@@ -505,20 +545,15 @@ class TDHLAgent:
     ) -> TDHLAgent:
         """Load a saved agent (with its training state, if saved, so ``learn`` resumes)."""
         p = Path(path)
+        data = _read_checkpoint(p)
         try:
-            data = torch.load(p, map_location="cpu", weights_only=True)
-        except FileNotFoundError:
-            raise FileNotFoundError(f"no TDHL-RL checkpoint at {p}") from None
-        except Exception as exc:
-            raise ValueError(f"{p} is not a readable TDHL-RL checkpoint: {exc}") from exc
-        if not isinstance(data, dict) or data.get("algo") != cls.algo:
-            raise ValueError(f"{p} is not a TDHL-RL checkpoint (algo {data.get('algo')!r})")
-        if data.get("format") != CHECKPOINT_FORMAT:
-            raise ValueError(f"{p}: checkpoint format {data.get('format')!r} is not supported")
-        meta_d = json.loads(data["meta"])
-        meta_d["option_names"] = tuple(meta_d["option_names"])
-        meta_d["weights"] = tuple(meta_d["weights"])
-        meta = EnvMeta(**meta_d)
+            meta_d = json.loads(data["meta"])
+            meta_d["option_names"] = tuple(meta_d["option_names"])
+            meta_d["weights"] = tuple(meta_d["weights"])
+            meta = EnvMeta(**meta_d)
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            why = f"its env description is malformed ({exc})"
+            raise unusable(p, CHECKPOINT_KIND, why) from None
         if env is not None:
             live = EnvMeta.from_env(env)
             if live.option_names != meta.option_names or live.dims != meta.dims:
@@ -527,22 +562,65 @@ class TDHLAgent:
                     f"features {meta.dims}; this env has {live.option_names} / {live.dims}"
                 )
             meta = replace(meta, env_id=live.env_id, env_kwargs=live.env_kwargs)
-        config = TDHLConfig.from_dict(data["config"])
-        agent = cls(env, config, int(data["seed"]), workers=workers, env_fn=env_fn, meta=meta)
-        agent.net.load_state_dict(cast_floats(data["net"], half=False))
-        agent.tactile_norm.load_state_dict(data["tactile_norm"])
-        agent.state_norm.load_state_dict(data["state_norm"])
-        agent._policy = None
-        training = data.get("training")
-        if training is not None:
-            agent.optimizer.load_state_dict(training["optimizer"])
-            agent.progress = TrainProgress(**training["progress"])
-            agent.buffer = [_traj_from_dict(d) for d in training["buffer"]]
-            agent.recent_success.extend(bool(s) for s in training["recent_success"])
-            agent.update_rng.bit_generator.state = json.loads(training["update_rng"])
-            agent.curve = json.loads(training["curve"])
-            agent.update_log = json.loads(training["update_log"])
+        try:
+            config = TDHLConfig.from_dict(data["config"])
+            agent = cls(env, config, int(data["seed"]), workers=workers, env_fn=env_fn, meta=meta)
+            agent.net.load_state_dict(cast_floats(data["net"], half=False))
+            agent.tactile_norm.load_state_dict(data["tactile_norm"])
+            agent.state_norm.load_state_dict(data["state_norm"])
+            agent._policy = None
+            training = data.get("training")
+            if training is not None:
+                agent.optimizer.load_state_dict(training["optimizer"])
+                agent.progress = TrainProgress(**training["progress"])
+                agent.buffer = [_traj_from_dict(d) for d in training["buffer"]]
+                agent.recent_success.extend(bool(s) for s in training["recent_success"])
+                agent.update_rng.bit_generator.state = json.loads(training["update_rng"])
+                agent.curve = json.loads(training["curve"])
+                agent.update_log = json.loads(training["update_log"])
+        except CheckpointError:
+            raise
+        except (TypeError, ValueError, KeyError, AttributeError, RuntimeError, IndexError) as exc:
+            # a torch file with the right keys but contents that do not fit (another network,
+            # a hand-edited dict): name the file, not the line of this loader
+            why = f"its contents do not fit a TDHL-RL agent ({type(exc).__name__}: {exc})"
+            raise unusable(p, CHECKPOINT_KIND, why.splitlines()[0]) from None
         return agent
+
+
+def _read_checkpoint(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The payload of a TDHL-RL checkpoint file (``weights_only`` torch load), checked to be one:
+    a missing file is a FileNotFoundError, anything unusable a :class:`CheckpointError`."""
+    p = Path(path)
+    if not p.is_dir() and not p.exists():
+        raise FileNotFoundError(f"no TDHL-RL checkpoint at {p}")
+    data = load_torch(p, CHECKPOINT_KIND)
+    if not isinstance(data, dict) or "algo" not in data:
+        raise unusable(
+            p, CHECKPOINT_KIND, f"a torch file of a {type(data).__name__}, not of a tdhl agent"
+        )
+    if data.get("algo") != TDHLAgent.algo:
+        raise unusable(p, CHECKPOINT_KIND, f"it holds an agent of algo {data.get('algo')!r}")
+    if data.get("format") != CHECKPOINT_FORMAT:
+        why = f"checkpoint format {data.get('format')!r} is not supported (this tdhl reads 1)"
+        raise unusable(p, CHECKPOINT_KIND, why)
+    missing = [k for k in _PAYLOAD_KEYS if k not in data]
+    if missing:
+        raise unusable(p, CHECKPOINT_KIND, f"it lacks the entries {', '.join(missing)}")
+    return data
+
+
+def _spawn_pool(workers: int) -> Any:
+    """A spawn pool of rollout workers that start with SIGINT ignored (a Ctrl-C reaches the
+    whole process group; the parent handles it and terminates them)."""
+    with spawning_workers():
+        return mp.get_context("spawn").Pool(workers, initializer=_rollout_worker_init)
+
+
+def _rollout_worker_init() -> None:
+    """:func:`tdhl.util.worker_init` (its SIGTERM handler never leaves the pool's queues
+    locked)."""
+    worker_init()
 
 
 def _gae(
@@ -551,15 +629,18 @@ def _gae(
     valid: NDArray[np.float32],
     gamma: float,
     lam: float,
+    bootstrap: NDArray[np.float32] | None = None,
 ) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-    """GAE over each episode's decisions; the value after the last decision is 0 (terminated,
-    or cut by ``max_decisions``, which we also treat as an end)."""
+    """GAE over each episode's decisions. The value after the last decision is ``bootstrap[k]``:
+    0 where the episode ended in a terminal state, the value of the last observation where it
+    was cut (truncated: time limit, step limit, ``max_decisions``); None: 0 for all."""
     adv = np.zeros_like(rewards)
     for k in range(rewards.shape[0]):
         n = int(valid[k].sum())
         last = 0.0
+        end_v = 0.0 if bootstrap is None else float(bootstrap[k])
         for t in reversed(range(n)):
-            next_v = values[k, t + 1] if t + 1 < n else 0.0
+            next_v = values[k, t + 1] if t + 1 < n else end_v
             delta = rewards[k, t] + gamma * next_v - values[k, t]
             last = delta + gamma * lam * last
             adv[k, t] = last
@@ -582,6 +663,10 @@ def _traj_to_dict(t: Trajectory) -> dict[str, Any]:
         env_return=t.env_return,
         options=list(t.options),
     )
+    for k in ("final_tactile", "final_state"):  # a cut episode's bootstrap observation
+        value = getattr(t, k)
+        if value is not None:
+            out[k] = torch.from_numpy(np.ascontiguousarray(value))
     return out
 
 
@@ -594,6 +679,8 @@ def _traj_from_dict(d: dict[str, Any]) -> Trajectory:
         reason=str(d["reason"]),
         env_return=float(d["env_return"]),
         options=list(d["options"]),
+        final_tactile=d["final_tactile"].numpy() if "final_tactile" in d else None,
+        final_state=d["final_state"].numpy() if "final_state" in d else None,
         **arrays,
     )
 

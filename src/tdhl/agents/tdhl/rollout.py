@@ -49,6 +49,12 @@ class Trajectory:
     reason: str
     env_return: float
     options: list[str] = field(default_factory=list)
+    final_tactile: NDArray[np.float32] | None = None
+    """raw tactile features of the observation after the last decision when the episode was cut
+    (truncated: the task's time limit, a step limit or ``max_decisions``), else None: the value
+    of that observation bootstraps the return (GAE); a terminal state has value 0."""
+    final_state: NDArray[np.float32] | None = None
+    """raw [proprio, estimate] of that observation (see :attr:`final_tactile`)."""
 
     @property
     def length(self) -> int:
@@ -155,6 +161,7 @@ def run_episode(
         if len(ticks) >= config.max_decisions and not terminated:
             truncated = True
     n = len(ticks)
+    cut = truncated and not terminated  # the episode did not end in a terminal state
     return Trajectory(
         index=index,
         tactile=np.asarray(rows["tac"], np.float32).reshape(n, -1),
@@ -166,10 +173,12 @@ def run_episode(
         terms=np.asarray(rows["terms"], np.float32).reshape(n, 4),
         ticks=np.asarray(ticks, np.int64),
         success=bool(info.get("success", False)) and terminated,
-        truncated=bool(truncated and not terminated),
+        truncated=bool(cut),
         reason=str(info.get("reason", "truncated" if truncated else "")),
         env_return=env_return,
         options=options,
+        final_tactile=np.asarray(obs["tactile"], np.float32).copy() if cut else None,
+        final_state=Policy.state_vector(obs) if cut else None,
     )
 
 

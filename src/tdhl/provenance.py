@@ -1,0 +1,50 @@
+"""What a result depends on, as digests: the package's code version and files' contents.
+
+``tdhl reproduce`` and ``tdhl tune`` key their cached cells by these, so that a changed policy
+file, catalog or any change to the code is never served from an old cell.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+from pathlib import Path
+
+_PACKAGE_ROOT = Path(__file__).resolve().parent
+_SKIPPED_DIRS = frozenset({"__pycache__", "policies"})
+"""Not part of the code version: byte-code caches, and the shipped policies (a cell that reads
+one keys it by its own content, :func:`file_digest`)."""
+_SUFFIXES = frozenset({".py", ".yaml", ".yml", ".urdf", ".obj", ".npz"})
+
+
+def file_digest(path: str | os.PathLike[str]) -> str:
+    """SHA-256 (first 16 hex digits) of a file's bytes; a clear error if it cannot be read."""
+    p = Path(path)
+    h = hashlib.sha256()
+    try:
+        with p.open("rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                h.update(block)
+    except IsADirectoryError:
+        raise ValueError(f"{p}: is a folder, not a file") from None
+    return h.hexdigest()[:16]
+
+
+@functools.cache
+def code_version() -> str:
+    """A digest of the package's code and assets (source files, catalog, URDF, meshes,
+    sensor calibration tables; not the shipped policies): any edit to what the program does
+    changes it. Computed once per process (~10 ms)."""
+    h = hashlib.sha256()
+    for root, dirs, files in os.walk(_PACKAGE_ROOT):
+        dirs[:] = sorted(d for d in dirs if d not in _SKIPPED_DIRS)
+        for name in sorted(files):
+            path = Path(root) / name
+            if path.suffix not in _SUFFIXES:
+                continue
+            h.update(path.relative_to(_PACKAGE_ROOT).as_posix().encode())
+            h.update(b"\0")
+            h.update(path.read_bytes())
+            h.update(b"\0")
+    return h.hexdigest()[:16]
