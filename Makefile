@@ -9,12 +9,14 @@ DEV_STAMP := $(VENV)/.installed-dev
 
 # What the program needs (no test tools, no Ray): enough for `make demo`.
 $(STAMP): pyproject.toml
+	@echo "setup: installing tdhl and its dependencies into $(VENV) (first run only, 1-2 min)"
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet -e .
 	touch $(STAMP)
 
 # The dev tools and Ray on top, for `make test` / `make lint` (CI).
 $(DEV_STAMP): $(STAMP)
+	@echo "setup: adding the dev tools and Ray to $(VENV) (first run only)"
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
 	touch $(DEV_STAMP)
 

@@ -1,4 +1,4 @@
-"""GraspPlace on a slope (DESIGN §5: 5–15°, only where the object rests stably)."""
+"""GraspPlace on a slope (docs/design.md §5.2: 5–15°, only where the object rests stably)."""
 
 from __future__ import annotations
 

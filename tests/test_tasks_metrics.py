@@ -1,4 +1,4 @@
-"""Episode metrics (DESIGN §5) and the multi-level reward (eq. 6)."""
+"""Episode metrics (docs/design.md §5.6) and the multi-level reward (eq. 6, §7.1)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Calibration agents of every task (DESIGN §5): they bound what the learners must reach.
+"""Calibration agents of every task (docs/design.md §5.5): they bound what the learners must reach.
 
 * ``oracle`` — privileged: reads true friction, mass, damage force and poses through
   :meth:`~tdhl.tasks.base.Task.privileged` (an upper bound, never a learner's input);

@@ -373,7 +373,7 @@ class FlatBaselineAgent:
     @staticmethod
     def read_meta(path: str | os.PathLike[str]) -> dict[str, Any]:
         """What a flat checkpoint was trained with — ``algo``, ``seed``, ``config`` (a
-        :class:`FlatBaselineConfig`), ``task`` (None in files written before it was recorded)
+        :class:`FlatBaselineConfig`), ``task`` (None where the file does not record it)
         — without building the model; an unusable file is a :class:`CheckpointError`."""
         _, meta = _read_flat(path)
         return meta

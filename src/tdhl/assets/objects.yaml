@@ -1,4 +1,4 @@
-# tdhl shipped object catalog (DESIGN.md section 4.2). Read by tdhl.sim.catalog.load_catalog.
+# tdhl shipped object catalog (docs/design.md §4.2). Read by tdhl.sim.catalog.load_catalog.
 #
 # Units: metres, kg/m^3, N, N/m, W s^0.5 m^-2 K^-1, micrometres (roughness_um), mm (texture_period_mm).
 # Object names carry the size fields in mm (radius for round shapes), e.g. alu_cylinder_25x60 is

@@ -4,7 +4,7 @@ All poses are in the robot base frame (``base_link``), metres and radians. ``too
 TCP (midway between the pads, :data:`tdhl.sim.ur5e.TCP_OFFSET_M` along the flange z axis) unless
 a function says "flange".
 
-IK choice (issue 2 asked for PyBullet's or an analytic solver, whichever is faster and accurate):
+IK choice (among PyBullet's solver, an analytic solver and a numeric one, for speed and accuracy):
 this module's damped-least-squares Newton solver on the DH model, warm-started from the current
 joints, converges to < 1e-6 m in 2–4 iterations when tracking a trajectory and always returns the
 solution *nearest the seed* (no branch jumps, which an analytic solver's 8 branches would need

@@ -45,7 +45,7 @@ class LaelConfig:
     residual: bool = False
     """Add the learnable residual Φ* (:class:`~tdhl.control.compensation.LearnedResidual`);
     off by default: on the nominal arm the LAEL leaves 0.09 mm of tracking error (BENCHMARKS),
-    so the shipped policies and calibrations were made without it."""
+    and the shipped policies and calibrations are measured without it."""
     residual_rate: float = 20.0
     """Φ*'s learning rate (1/s)."""
     max_speed_m_s: float = 0.25

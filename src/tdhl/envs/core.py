@@ -1,7 +1,7 @@
 """Gymnasium environments over the tasks: option-level (one step = one option) and flat (one step
 = one 100 Hz control tick). They are thin wiring: the task owns sampling, options, termination,
 success, reward terms and metrics; the env checks actions, weighs the reward (eq. 6) and builds
-the observation ``Dict`` of DESIGN §4.4.
+the observation ``Dict`` of docs/design.md §4.4.
 
 ``info`` of every step carries ``low_level_steps`` (control ticks the step consumed, so every
 algorithm is compared on the same clock), ``action_mask`` (admissible options, option-level),

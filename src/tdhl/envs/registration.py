@@ -1,4 +1,4 @@
-"""Registration of the ``tdhl/...-v0`` ids (DESIGN §4.4)."""
+"""Registration of the ``tdhl/...-v0`` ids (docs/design.md §4.4)."""
 
 from __future__ import annotations
 

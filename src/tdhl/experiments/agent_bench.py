@@ -1,4 +1,4 @@
-"""Decision latency of TDHL-RL (issue 5): ``loop_latency_p50_ms`` / ``loop_latency_p99_ms``.
+"""Decision latency of TDHL-RL: ``loop_latency_p50_ms`` / ``loop_latency_p99_ms``.
 
 One loop = one tactile frame read from the simulated sensors (pressure arrays, film, vibration,
 temperature, slip) → the feature extractor's update → the observation → the HPDL decision

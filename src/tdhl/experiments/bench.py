@@ -1,19 +1,19 @@
 """Micro-benchmarks behind ``tdhl bench``: every number is a ratio or rate measured in one run.
 
-Keys (issue 2): ``bare_physics_steps_per_s`` (plain ``pybullet.stepSimulation`` on the scene's
+Keys (sim, LAEL): ``bare_physics_steps_per_s`` (plain ``pybullet.stepSimulation`` on the scene's
 client), ``world_physics_steps_per_s`` (through :meth:`World.step` with the robot's hook
 registered), their ratio ``world_over_bare``, ``world_ff_physics_steps_per_s`` (with the
 inverse-dynamics feed-forward torques re-applied every step), ``ik_dls_us`` / ``ik_pybullet_us``
 (one IK solve near the current configuration) and ``lael_tick_us`` (one control tick's compute).
 
-Keys (issue 3, :mod:`tdhl.experiments.tactile_bench`): ``pad_frame_us`` (one 32×32 pad frame,
+Keys (tactile, :mod:`tdhl.experiments.tactile_bench`): ``pad_frame_us`` (one 32×32 pad frame,
 analytic), ``raytest_pad_frame_us`` / ``tinyrenderer_pad_frame_us`` (the same frame from
 ``rayTestBatch`` / a TinyRenderer depth image), ``tactile_tick_us`` (a full suite tick while
 holding a 40 mm cube that covers both pads) with the ``physics_tick_us`` of those steps and
 their ratio; the same three with ``_sphere`` for a 20 mm sphere (light contact: cheap physics);
 ``loop_*`` the cost of one full control tick (LAEL, physics + suite, read, features) in free space.
 
-Keys (issue 4, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (control steps per
+Keys (flat env, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (control steps per
 second of the flat GraspPlace env's own time — its ``step`` and ``reset`` calls, default
 disturbances, all sensors and features on), ``flat_env_physics_ratio`` (the fraction of that
 time spent in ``stepSimulation``, i.e. physics steps per env second divided by bare physics
@@ -21,7 +21,7 @@ steps per second on the same states), ``flat_env_physics_ceiling_steps_per_s`` (
 rate a zero-overhead env would reach: bare physics rate / physics steps per control step) and
 ``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates).
 
-Keys (issue 5, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
+Keys (agent, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
 ``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
 ``lael_tracking_error_mean_mm`` / ``_p95_mm`` — the LAEL's Cartesian tracking error in scripted
 GraspPlace episodes; ``lael_biased_servo_error_residual_{off,on}_mm`` — settled TCP error

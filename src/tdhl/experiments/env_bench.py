@@ -1,4 +1,4 @@
-"""Speed of the flat environment (issue 4): ``flat_env_steps_per_s`` and
+"""Speed of the flat environment: ``flat_env_steps_per_s`` and
 ``flat_env_physics_ratio``.
 
 The flat GraspPlace env (default disturbances: wind, obstacle, 20 dB sensor noise; every sensor

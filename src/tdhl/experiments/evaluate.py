@@ -1,5 +1,5 @@
 """Evaluation: run an agent on a task for N seeded trials, in parallel worker processes, and
-summarise the metrics of DESIGN §4.5 with 95 % confidence intervals.
+summarise the metrics of docs/design.md §4.5 with 95 % confidence intervals.
 
 Trial ``i`` of a run with seed ``S`` resets its env with ``seed = S * 1_000_003 + i``, so a trial's
 episode does not depend on how trials are spread over workers. Each worker builds one env (one
@@ -169,7 +169,7 @@ def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
 
 
 def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) -> dict[str, Any]:
-    """The DESIGN §4.5 summary: success rate with its Wilson CI, means with 95 % CIs."""
+    """The docs/design.md §4.5 summary: success rate with its Wilson CI, means with 95 % CIs."""
     n = len(records)
     wins = sum(1 for r in records if r.get("success"))
     out: dict[str, Any] = {**asdict(config)}

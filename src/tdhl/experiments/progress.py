@@ -44,10 +44,18 @@ def tagged(tag: str) -> Iterator[None]:
 
 @contextlib.contextmanager
 def local_sink(progress: Progress) -> Iterator[None]:
-    """Route :func:`report` in this process to ``progress`` while the block runs."""
+    """Route :func:`report` in this process to ``progress`` while the block runs — and on to
+    the sink that was there before (a worker's channel to its parent), so nested progress
+    (an evaluation inside a reproduce cell) still reaches the outer bar."""
     global _sink
     saved = _sink
-    _sink = lambda item: progress.advance(item[1], item[0])  # noqa: E731
+
+    def both(item: tuple[str, float]) -> None:
+        progress.advance(item[1], item[0])
+        if saved is not None:
+            saved(item)
+
+    _sink = both
     try:
         yield
     finally:

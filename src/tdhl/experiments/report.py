@@ -44,8 +44,9 @@ def welch_p(a: Sequence[float], b: Sequence[float]) -> float | None:
 
 
 def convergence_step(curve: Sequence[dict[str, Any]], window: int = 100) -> int | None:
-    """DESIGN §5: the first training step after which the ``window``-episode moving average of
-    episode reward stays within ±5 % for 10 consecutive points (None if it never does)."""
+    """docs/design.md §5.7: the first training step after which the ``window``-episode moving
+    average of episode reward stays within ±5 % for 10 consecutive points (None if it never
+    does)."""
     rewards = [float(r["reward"]) for r in curve]
     if len(rewards) < 10:
         return None
@@ -321,7 +322,7 @@ def write_report(body: dict[str, Any], root: Path) -> None:
     ]  # fmt: skip
     tables["convergence.csv"] = _csv_text(conv_header, conv_rows)
     md += [
-        "## Convergence (DESIGN §5 rule, in control ticks)",
+        "## Convergence (docs/design.md §5.7 rule, in control ticks)",
         "",
         _markdown(conv_header, conv_rows),
     ]

@@ -112,7 +112,8 @@ def summarise(episodes: list[dict[str, object]], object_set: str) -> dict[str, A
             for cls, v in sorted(by_class.items())
         },
         "mean_time_s": _mean(episodes, "time_s"),
-        # DESIGN §4.5 names: mean energy (J), grip-force std during transport (N), quality (0–10).
+        # The names of docs/design.md §4.5: mean energy (J), grip-force std during transport (N),
+        # quality (0–10).
         "mean_energy_j": _mean(episodes, "energy_j"),
         "force_std_n": _mean(episodes, "grip_force_std_n"),
         "quality": _mean(episodes, "quality"),

@@ -1,6 +1,6 @@
 """Tactile-suite experiments on the real gripper: a held object, induced slip, material naming.
 
-These are the measurements behind issue 3's claims (BENCHMARKS.md), shared by the tests and
+These are the measurements behind the tactile claims of BENCHMARKS.md, shared by the tests and
 ``tdhl bench``. Ground truth (slip speed, material class) is used only to *score* the sensors.
 """
 
@@ -534,8 +534,8 @@ def control_loop_timings(quick: bool = False) -> dict[str, float]:
 
     The arm moves between two points in free space (no contact) under the LAEL; per tick: the
     LAEL tick, 10 physics steps with the tactile suite's hook (20 dB noise), the suite read and
-    the feature update. ``loop_physics_ratio`` is physics time over the whole loop: a proxy for
-    issue 4's flat-env ratio until that environment exists.
+    the feature update. ``loop_physics_ratio`` is physics time over the whole loop: the kind of
+    ratio ``flat_env_physics_ratio`` measures in the flat env, here without an env around it.
     """
     import time
 

@@ -453,7 +453,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
         if config.resume:
             meta = FlatBaselineAgent.read_meta(ckpt)
             changes = [("algo", meta["algo"], config.algo), ("seed", meta["seed"], config.seed)]
-            if meta["task"] is not None:  # recorded since checkpoints say what they hold
+            if meta["task"] is not None:  # None: the checkpoint does not record its task
                 changes.append(("task", meta["task"], config.task))
             if meta["algo"] == config.algo:  # another algo: its whole config differs, say that
                 changes += _config_changes(asdict(meta["config"]), asdict(agent_config))

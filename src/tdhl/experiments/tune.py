@@ -129,8 +129,8 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
 
 
 def _mean(values: list[float]) -> float:
-    """Mean of the finite values (NaN when there are none: cells written before returns were
-    recorded)."""
+    """Mean of the finite values (NaN when there are none, e.g. a cell result without
+    returns)."""
     finite = [float(v) for v in values if math.isfinite(float(v))]
     return sum(finite) / len(finite) if finite else float("nan")
 

@@ -1,4 +1,4 @@
-"""The probe bench (DESIGN §4.3): press an object onto one pad with a known force, optionally slide.
+"""Probe bench (docs/design.md §4.3): press an object on a pad with a known force, optionally slide.
 
 Scene: gravity off; one pad (the gripper pad's geometry and friction) on a prismatic carriage
 along world x, face up; the object rests on the face in a chosen orientation, held by a slider

@@ -137,8 +137,8 @@ class Wind:
         (vx, vy, _), _ = self.world.client.getBaseVelocity(body_id)
         rx = self.speed_m_s * math.cos(self.direction_rad) - vx
         ry = self.speed_m_s * math.sin(self.direction_rad) - vy
-        # numpy's norm (a BLAS dot), not math.sqrt(rx*rx + ry*ry): it rounds differently and
-        # the rollouts recorded before this rewrite stay bit-identical.
+        # numpy's norm (a BLAS dot), not math.sqrt(rx*rx + ry*ry): they round differently, and
+        # the behaviour fingerprint (tests/test_fingerprint.py) pins the rollouts to the bit.
         speed = float(np.linalg.norm(np.array((rx, ry, 0.0))))
         if speed == 0.0:
             return [0.0, 0.0, 0.0]

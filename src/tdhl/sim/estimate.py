@@ -121,7 +121,9 @@ class PoseEstimator:
             (obj.box_hi_m - obj.box_lo_m) + self.rng.normal(0.0, self.config.extent_sigma_m * k, 3),
             1e-3,
         )
-        if not tilted:  # (no draw: estimates on the table stay as they were before slopes)
+        # No tilt draw on the table, so a table episode draws the same estimate noise whatever
+        # the surface setting (whether the task could have put the object on a slope).
+        if not tilted:
             return PoseEstimate(noisy_pos, noisy_yaw, noisy_ext, geometry_class(obj))
         up = normal + np.append(self.rng.normal(0.0, self.config.tilt_sigma_rad * k, 2), 0.0)
         return PoseEstimate(

@@ -80,7 +80,7 @@ GRIP_FORCE_MIN_N = 3.0
 """Lowest grip force the force controller holds (N). The 2F-85 datasheet says 20 N; a tactile
 gripper for delicate parts resolves a few newtons (e.g. OnRobot RG2-FT, 3 N), and with 20 N as
 the floor every train object is held at minimum force, so the grip-force choice of the
-high-level policy would not matter (issue 4)."""
+high-level policy would not matter."""
 GRIP_FORCE_MAX_N = 235.0
 GRIP_SPEED_MIN_M_S = 0.020
 GRIP_SPEED_MAX_M_S = 0.150

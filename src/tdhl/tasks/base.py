@@ -1,6 +1,6 @@
 """What every task shares: settings, the option interface, and the running cell.
 
-A task (DESIGN §5) is a small class with a seeded :meth:`Task.reset`, a set of high-level
+A task (docs/design.md §5.1) is a small class with a seeded :meth:`Task.reset`, a set of high-level
 options 𝓗 (:attr:`Task.options`), a phase that says which options are admissible now, the
 execution of one option (:meth:`Task.run_option`, which runs the LAEL at its control rate until a
 tactile event or the option's timeout), one low-level control tick for flat agents
@@ -89,7 +89,7 @@ class Unstable(RuntimeError):
 
 @dataclass(frozen=True)
 class TaskSettings:
-    """Settings every task takes (the env kwargs of DESIGN §4.4)."""
+    """Settings every task takes (the env kwargs of docs/design.md §4.4)."""
 
     object_set: str | None = None
     """Catalog tag to draw objects from (any tag of the catalog in use); None: the task's."""
@@ -117,7 +117,7 @@ class TaskSettings:
     """GraspPlace's support: ``auto`` (the level's: the ``default`` and ``stress`` levels put
     the object on an inclined plate of 5–15° in a share of the episodes, ``none`` never),
     ``flat`` (always the table) or ``slope`` (always the plate; the slope scenario). On the
-    plate only where the object rests stably, else on the table (DESIGN §5)."""
+    plate only where the object rests stably, else on the table (docs/design.md §5.2)."""
     wind_m_s: tuple[float, float] | None = None
     """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
     scenario: e.g. 5–7 m/s, beyond the default level's 0–5), within
@@ -713,7 +713,8 @@ class Task(ABC):
 
     @abstractmethod
     def episode_info(self) -> dict[str, Any]:
-        """The episode's metrics (DESIGN §5) once :meth:`done`; includes success and reason."""
+        """The episode's metrics (docs/design.md §5.6) once :meth:`done`; includes success and
+        reason."""
 
     @abstractmethod
     def privileged(self) -> dict[str, Any]:

@@ -1,4 +1,4 @@
-"""GraspPlace (DESIGN §5): pick an object from a set and place it in a target zone.
+"""GraspPlace (docs/design.md §5.2): pick an object from a set and place it in a target zone.
 
 The scene (world, table, robot, LAEL, target zone, disturbances) is built once per process and
 restored from a snapshot at every episode, so episodes never depend on history. An episode draws
@@ -107,7 +107,7 @@ class GraspPlaceConfig:
 
 LEVEL_SLOPE_PROBABILITY: dict[str, float] = {"none": 0.0, "default": 0.5, "stress": 0.5}
 """Share of sloped episodes per disturbance level (surface ``auto``): the default level's
-"flat table or slope" (DESIGN §5) as an even draw."""
+"flat table or slope" (docs/design.md §5.2) as an even draw."""
 
 
 @dataclass(frozen=True)
@@ -204,7 +204,7 @@ class Verdict:
     peak_pad_force_n: float
     time_s: float
     metrics: EpisodeMetrics
-    """Energy, grip-force std during transport, slip events, quality (DESIGN §5)."""
+    """Energy, grip-force std during transport, slip events, quality (docs/design.md §5.6)."""
 
 
 class GroundTruthMonitor:
@@ -410,7 +410,7 @@ GRASP_OPTIONS: tuple[OptionSpec, ...] = (
 
 
 class GraspPlaceTask(Task):
-    """GraspPlace as an option-level / flat task (DESIGN §5); see the module docstring.
+    """GraspPlace as an option-level / flat task (docs/design.md §5.2); see the module docstring.
 
     Phases: ``pick`` (the object is on the table: probe or grasp), ``held`` (lifted: transport
     or set down). An episode ends on placement (judged), crush, drop, timeout or instability.
@@ -441,7 +441,7 @@ class GraspPlaceTask(Task):
     SLOPE_RANGE_DEG = (5.0, 15.0)
     SLOPE_REST_M = 0.003
     """An object that moves more than this while settling on the slope (rolls, tips, creeps)
-    does not rest stably there; the episode falls back to the flat table (DESIGN §5: "only
+    does not rest stably there; the episode falls back to the flat table (docs/design.md §5.2: "only
     where it rests stably")."""
     SLOPE_SETTLE_STEPS = 300
     """Physics steps of that settling check (0.3 s)."""

@@ -1,4 +1,4 @@
-"""Episode metrics of DESIGN §5, accumulated tick by tick from proprioception and tactile data.
+"""Episode metrics (docs/design.md §5.6), accumulated per tick from proprioception and tactile data.
 
 Energy (J) = ∫ Σ_i |τ_i ω_i| dt over the arm joints + 2.5 W of sensor power × t. Grip-force std
 (N) is taken only while the object is being transported (lifted and held). Slip events count the

@@ -1,4 +1,4 @@
-"""PegInHole (DESIGN §5): insert a peg held with an unknown in-hand pose into a tight hole.
+"""PegInHole (docs/design.md §5.4): insert a peg, held with an unknown in-hand pose, in a hole.
 
 Scene
 -----
@@ -144,7 +144,7 @@ class PegInHoleConfig:
     vision_clear_error_m: float = 0.00025
     """Largest hole-position error of a clear view (m)."""
     vision_error_range_m: tuple[float, float] = (0.0006, 0.002)
-    """Range of the hole-position error otherwise (m): the "±2 mm" of DESIGN §5."""
+    """Range of the hole-position error otherwise (m): the "±2 mm" of docs/design.md §5.4."""
     vision_jitter_m: float = 0.0001
     """Per-look noise on top of the episode's error (m, standard deviation per axis)."""
     vision_height_sigma_m: float = 0.0002
@@ -458,7 +458,7 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
 
 
 class PegInHoleTask(Task):
-    """PegInHole as an option-level / flat task (DESIGN §5); see the module docstring.
+    """PegInHole as an option-level / flat task (docs/design.md §5.4); see the module docstring.
 
     Phases: ``free`` (held above the fixture, in-hand pose not compensated), ``aligned``
     (compensated from touch), ``contact`` (the tip rests on the fixture's top, outside the hole),
@@ -844,7 +844,7 @@ class PegInHoleTask(Task):
         # solver transient, and a regrasp's closing fingers have not reached it yet. A flat
         # episode has no regrasp: there an open gripper does not disarm the check, so letting
         # go of the peg is a drop too (a peg let go above the hole that falls in is no
-        # insertion; before this rule a random flat policy "inserted" 3 of 30 pegs that way).
+        # insertion: without this rule a flat policy scores by dropping the peg into the hole).
         if not holding and self._flat_ticks == 0:
             self._grasp_armed = False
         elif touching:

@@ -1,4 +1,4 @@
-"""SlipperyVibration (DESIGN §5, paper §4.3.2): a slippery glass ball on a vibrating platform.
+"""SlipperyVibration (docs/design.md §5.3, paper §4.3.2): slippery glass ball, vibrating platform.
 
 Scene (built once per process, restored from a snapshot every episode): the table, the UR5e with
 its tactile gripper, a :class:`~tdhl.sim.scenes.VibratingPlatform` whose plate carries a shallow
@@ -517,8 +517,8 @@ class SlipperyVibrationTask(Task):
         self.platform.set_vibration(freq, amp, axis, phase)
         cell.world.step(round(cfg.settle_s / cell.world.dt_s))
         cell.start_clock()
-        # Gusts blow while the ball is held (DESIGN §5): the wind starts at each lift, from the
-        # episode's wind stream, and stops when the gripper lets go.
+        # Gusts blow while the ball is held (docs/design.md §5.3): the wind starts at each lift,
+        # from the episode's wind stream, and stops when the gripper lets go.
         self._wind_rng = np.random.default_rng([seed, 2])
         est_rng = np.random.default_rng([seed, 1])
         self.estimator = PoseEstimator(cell.world, est_rng, cell.estimator_config)

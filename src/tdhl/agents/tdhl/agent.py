@@ -1,12 +1,12 @@
 """TDHL-RL (paper Algorithm 1) on an option-level env: HPDL trained by policy gradient.
 
-Estimator (the issue asks which and why): the gradient of Algorithm 1 line 20,
+Estimator (which, and why): the gradient of Algorithm 1 line 20,
 E[R·∇log π_H(h|F̃, s)], with R replaced by a generalised advantage estimate (GAE, λ = 0.95, over
 decisions, discount γ per decision) against a learned value baseline — the baseline removes most
 of the variance of REINFORCE without bias. Because every decision costs about a second of
 simulation, each batch is used for ``epochs`` passes with the importance ratio π_θ/μ_old clipped
 to 1 ± ``clip`` (the PPO surrogate): the first pass is exactly the on-policy policy gradient,
-later passes stay close to it. The executed policy μ is the ε-greedy mixture of the issue
+later passes stay close to it. The executed policy μ is the ε-greedy mixture of Table 1
 ((1−ε)·π_H + ε·uniform over admissible options); its probabilities are what the ratio uses, so
 the estimate is of the policy actually run. At evaluation, h* = argmax π_H (eq. 3).
 

@@ -3,7 +3,7 @@
 policy-gradient baseline).
 
 Why the LSTM runs over *decisions*: each option-level observation already summarises the option's
-1 kHz / 100 Hz signals in time- and frequency-domain statistics (issue 3's extractor); what a
+1 kHz / 100 Hz signals in time- and frequency-domain statistics (:mod:`tdhl.features`); what a
 per-decision policy lacks is memory of what earlier options felt (a probe, a slipping grasp). The
 LSTM carries that through the episode, and the recurrent state is the ``state`` of
 :meth:`~tdhl.agents.tdhl.agent.TDHLAgent.predict`.
