@@ -19,7 +19,9 @@ disturbances, all sensors and features on), ``flat_env_physics_ratio`` (the frac
 time spent in ``stepSimulation``, i.e. physics steps per env second divided by bare physics
 steps per second on the same states), ``flat_env_physics_ceiling_steps_per_s`` (the control
 rate a zero-overhead env would reach: bare physics rate / physics steps per control step) and
-``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates).
+``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates);
+``reset_s_<task>`` (mean wall seconds of one ``reset`` of each task's flat env after a first: a
+freshly built physics server per episode).
 
 Keys (agent, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
 ``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
@@ -157,7 +159,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
         lael_tracking_error,
         loop_latency_timings,
     )
-    from tdhl.experiments.env_bench import flat_env_timings
+    from tdhl.experiments.env_bench import flat_env_timings, reset_timings
     from tdhl.experiments.tactile_bench import (
         control_loop_timings,
         pad_frame_timings,
@@ -165,6 +167,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     )
 
     flat = flat_env_timings(steps=300 if quick else 1500)
+    resets = reset_timings(resets=3 if quick else 10)
     latency = loop_latency_timings(loops=100 if quick else 500)
     tracking = lael_tracking_error(episodes=1 if quick else 3)
     forward = hpdl_forward_timings(calls=100 if quick else 500)
@@ -194,6 +197,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
             flat["flat_env_physics_ceiling_steps_per_s"], 1
         ),
         "flat_env_driver_us_per_step": round(flat["flat_env_driver_us_per_step"], 1),
+        **{k: round(v, 4) for k, v in resets.items()},
         **{k: round(v, 3) for k, v in latency.items()},
         **{k: round(v, 4) for k, v in tracking.items()},
         **{k: round(v, 3) for k, v in residual.items()},

@@ -95,3 +95,26 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
         "flat_env_physics_ceiling_steps_per_s": bare * steps / physics_steps,
         "flat_env_driver_us_per_step": 1e6 * driver_s / steps,
     }
+
+
+def reset_timings(resets: int = 10) -> dict[str, float]:
+    """Mean wall seconds of ``env.reset(seed=i)`` per task (flat envs, `default` level) over
+    ``resets`` resets after a first one: each runs on a freshly built physics server (what
+    makes an episode depend on its seed alone), so this is the per-episode price of that."""
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401  (registers the ids)
+    from tdhl.envs.registration import TASK_ENV_NAMES
+
+    out: dict[str, float] = {}
+    for task, name in TASK_ENV_NAMES.items():
+        env = gym.make(f"tdhl/{name}Flat-v0", disturbance="default")
+        try:
+            env.reset(seed=0)
+            t0 = time.perf_counter()
+            for i in range(1, resets + 1):
+                env.reset(seed=i)
+            out[f"reset_s_{task}"] = (time.perf_counter() - t0) / resets
+        finally:
+            env.close()
+    return out

@@ -444,7 +444,7 @@ class ObjectSpec:
         top = min(MASS_KG.hi, holdable)
         if not MASS_KG.lo <= mass <= top:
             if mass < MASS_KG.lo:
-                why = "lighter than half a 10 g pad, PyBullet's solver jitters it out of a grasp"
+                why = "below 1 g, too light beside the 80 g fingers for PyBullet's solver"
             elif top == MASS_KG.hi:
                 why = f"the UR5e's {PAYLOAD_KG:g} kg payload less the {GRIPPER_MASS_KG:g} kg tool"
             else:

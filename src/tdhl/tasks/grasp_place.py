@@ -1,7 +1,8 @@
 """GraspPlace (docs/design.md §5.2): pick an object from a set and place it in a target zone.
 
-The scene (world, table, robot, LAEL, target zone, disturbances) is built once per process and
-restored from a snapshot at every episode, so episodes never depend on history. An episode draws
+The scene (world, table, robot, LAEL, target zone, disturbances) is built on a fresh physics
+server for every episode after the first (``Task.restore_cell``) and restored from its clean
+snapshot, so an episode depends on its seed alone. An episode draws
 the object (from the set, or given), its pose in a 20×20 cm region, a target 15–30 cm away and,
 per disturbance level, the wind and a moving obstacle.
 

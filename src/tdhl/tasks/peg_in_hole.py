@@ -3,8 +3,9 @@
 Scene
 -----
 One hole fixture per peg cross-section of the object set (``square`` for a box peg, ``round`` for
-a cylinder; 0.5 mm clearance per side, 40 mm deep) and one body per peg are built once; an episode
-re-poses them (PyBullet leaks memory when bodies are reloaded) — the active fixture to this
+a cylinder; 0.5 mm clearance per side, 40 mm deep) and one body per peg are built with the scene
+(on a fresh physics server for every episode after the first, ``Task.restore_cell``); an episode
+re-poses them — the active fixture to this
 episode's hole position, the others to a parking spot off the workspace. The arm starts at a
 staging pose above the hole region with the peg already between the pads, squeezed with a
 moderate grip (:attr:`PegInHoleConfig.grip_force_n`).

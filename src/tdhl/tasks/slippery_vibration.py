@@ -1,6 +1,7 @@
 """SlipperyVibration (docs/design.md §5.3, paper §4.3.2): slippery glass ball, vibrating platform.
 
-Scene (built once per process, restored from a snapshot every episode): the table, the UR5e with
+Scene (built on a fresh physics server for every episode after the first, then restored from its
+clean snapshot, ``Task.restore_cell``): the table, the UR5e with
 its tactile gripper, a :class:`~tdhl.sim.scenes.VibratingPlatform` whose plate carries a shallow
 dish (:class:`~tdhl.sim.scenes.DishConfig`; a ball hopping on a flat shaker plate random-walks
 sideways and rolls off sooner or later, in the dish the centre is a stable equilibrium, so the
