@@ -15,12 +15,14 @@ import zipfile
 from collections.abc import Iterator
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import gymnasium as gym
 import pytest
 import torch
 
 import tdhl  # noqa: F401
+from cli_run import run_tdhl
 from tdhl.agents.checkpoint import CheckpointError, StorageFullError
 from tdhl.agents.registry import resolve_checkpoint, shipped_policy
 from tdhl.agents.sb3 import FLAT_BASELINES, FlatBaselineAgent, compact_flat_policy
@@ -34,17 +36,8 @@ SHIPPED_ZIP = policies_dir() / "quick" / "dqn_grasp_place.zip"
 TINY_DQN = {"learning_starts": 20, "batch_size": 8, "buffer_size": 500}
 
 
-def _tdhl(*args: str, **kw: object) -> subprocess.CompletedProcess[str]:
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run(
-        [sys.executable, "-m", "tdhl.cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-        env=env,
-        **kw,  # type: ignore[arg-type]
-    )
+def _tdhl(*args: str, **kw: Any) -> subprocess.CompletedProcess[str]:
+    return run_tdhl(*args, timeout_s=120, **kw)
 
 
 def _bad_file(tmp_path: Path, kind: str, suffix: str) -> Path:

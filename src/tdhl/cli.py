@@ -42,6 +42,16 @@ def _print_result(result: dict[str, Any], as_json: bool, width: int) -> None:
             print(f"{key:{width}s} {_human(value)}")
 
 
+def _workers_arg(parser: argparse.ArgumentParser, what: str) -> None:
+    """``--workers N`` (>= 1, default: all cores)."""
+    parser.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help=f"{what} (default: all cores)",
+    )
+
+
 def _positive_int(text: str) -> int:
     """argparse type: an integer >= 1 (worker counts, trials)."""
     try:
@@ -292,12 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
         "the report (tdhl reproduce --preset demo; what `make demo` runs)",
     )
     demo.add_argument("--out", default="runs/demo", help="run folder (default: runs/demo)")
-    demo.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="cells run at once (default: all cores)",
-    )
+    _workers_arg(demo, "cells run at once")
     demo.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     demo.set_defaults(func=_cmd_demo)
 
@@ -333,12 +338,7 @@ def build_parser() -> argparse.ArgumentParser:
     sc.add_argument("--object-set", default="train", help="catalog tag to select objects")
     sc.add_argument("--seeds", type=_positive_int, default=1, help="episodes per object")
     sc.add_argument("--seed", type=int, default=0, help="first seed")
-    sc.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="parallel worker processes",
-    )
+    _workers_arg(sc, "parallel worker processes")
     sc.add_argument(
         "--disturbance",
         default="none",
@@ -381,12 +381,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="mean wind speed range (m/s) instead of the level's, e.g. 5 7",
     )
-    ev.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="parallel worker processes",
-    )
+    _workers_arg(ev, "parallel worker processes")
     ev.add_argument(
         "--no-adaptive",
         action="store_true",
@@ -418,12 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="go on from DIR/checkpoint.pt (TDHL-RL, HL-RL) or DIR/checkpoint.zip (flat rows)",
     )
-    tr.add_argument(
-        "--workers",
-        type=_positive_int,
-        default=os.cpu_count() or 1,
-        help="parallel rollout processes",
-    )
+    _workers_arg(tr, "parallel rollout processes")
     tr.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
     tr.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
     tr.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
@@ -447,9 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rp.add_argument("--backend", default="local", choices=("local", "ray"))
     rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
-    rp.add_argument(
-        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="cells run at once"
-    )
+    _workers_arg(rp, "cells run at once")
     rp.add_argument("--out", required=True, help="run folder (cells/, report.md, results.json)")
     rp.add_argument(
         "--ship-policies",
@@ -467,9 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--grid", required=True, help="grid YAML (fields → values; see tdhl tune)")
     tu.add_argument("--backend", default="local", choices=("local", "ray"))
     tu.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
-    tu.add_argument(
-        "--workers", type=_positive_int, default=os.cpu_count() or 1, help="trials at once"
-    )
+    _workers_arg(tu, "trials at once")
     tu.add_argument("--out", required=True, help="tuning folder (cells/, tune.json, best.yaml)")
     tu.add_argument(
         "--record",
