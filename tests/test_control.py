@@ -151,7 +151,7 @@ def test_learned_residual_is_a_clipped_nlms_step() -> None:
 
 
 def test_learned_residual_removes_a_biased_servos_error() -> None:
-    from tdhl.experiments.agent_bench import lael_residual_effect
+    from tdhl.experiments.bench.agent import lael_residual_effect
 
     effect = lael_residual_effect()
     off = effect["lael_biased_servo_error_residual_off_mm"]

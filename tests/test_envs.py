@@ -429,7 +429,7 @@ def test_an_env_cannot_be_pickled_and_says_why(flat_env: FlatEnv) -> None:
 
 
 def test_render_labels_the_pads_and_shows_the_colour_scale() -> None:
-    from tdhl.experiments.record import (
+    from tdhl.sim.compose import (
         PAD_LABELS,
         SCALE_WIDTH_PX,
         _text_mask,

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from tdhl.experiments import record
-from tdhl.experiments.record import compose_frame, pressure_image, write_video
+from tdhl.experiments.record import write_video
+from tdhl.sim.compose import compose_frame, pressure_image
 from tdhl.sim.render import CameraConfig, render_rgb
 from tdhl.sim.scenes import build_table
 from tdhl.sim.world import World

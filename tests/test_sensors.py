@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from tdhl.experiments.tactile_bench import (
+from tdhl.experiments.bench.tactile import (
     detection_latency_s,
     f1_score,
     hold_object,
@@ -425,7 +425,7 @@ def test_compiled_field_matches_numpy_signed_distances_for_every_shape(name: str
 @pytest.mark.parametrize("name", ["steel_cube_40", "glass_ball"])
 def test_slip_loop_on_tactile_delta_stops_induced_slip(name: str) -> None:
     """Eq. 7 driven by the suite's δ (not by ground truth) keeps a pulled object in the grasp."""
-    from tdhl.experiments.tactile_bench import slip_loop_trial
+    from tdhl.experiments.bench.tactile import slip_loop_trial
 
     spec = CATALOG.get(name)
     off = slip_loop_trial(spec, loop=False)

@@ -67,7 +67,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     from tdhl.experiments.bench import run_bench
 
     if args.tactile:
-        from tdhl.experiments.tactile_bench import tactile_report
+        from tdhl.experiments.bench.tactile import tactile_report
 
         report = tactile_report()
         print(json.dumps(report, sort_keys=True, indent=None if args.json else 2))

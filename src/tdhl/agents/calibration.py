@@ -52,6 +52,11 @@ class CalibrationAgent:
         self.seed = seed
         self.rng = np.random.default_rng(seed)
 
+    def reset_episode(self, episode_seed: int) -> None:
+        """Start an episode: the agent's own random stream from ``[seed, episode_seed]``, so an
+        evaluation trial depends on its seed alone, not on the trials run before it."""
+        self.rng = np.random.default_rng([self.seed, episode_seed])
+
     def choose(self, obs: dict[str, Any]) -> str:
         raise NotImplementedError
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-FLAT_ALGOS = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
-LEARNED_ALGOS = ("tdhl", "hlrl", *FLAT_ALGOS)
+from tdhl.agents.shipped import FLAT_ALGOS as FLAT_ALGOS
+from tdhl.agents.shipped import LEARNED_ALGOS as LEARNED_ALGOS
+from tdhl.agents.shipped import ROWS, policies_dir, shipped_name
 
 
 def base_config(algo: str) -> Any:
@@ -55,8 +56,6 @@ def shipped_candidates(algo: str, task: str) -> list[Path]:
     ``policies/<algo>_<task>.pt`` (the TDHL-RL policies of BENCHMARKS.md), then the ``quick``
     preset's policy of the row that runs ``algo`` with its default config
     (``policies/quick/<row-slug>_<task>.{pt,zip}``, see ``tdhl reproduce --ship-policies``)."""
-    from tdhl.experiments.reproduce import ROWS, policies_dir, shipped_name
-
     root = policies_dir()
     out = [] if algo in FLAT_ALGOS else [root / f"{algo}_{task}.pt"]
     out += [

@@ -15,15 +15,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-import numpy as np
-from numpy.typing import NDArray
-
+from tdhl.arrays import Array
 from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, PAD_SIZE_M, PALM_TO_TCP_M
 
-Array = NDArray[np.float64]
 TickCallback = Callable[[], None]
 
 

@@ -17,12 +17,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.ur5e import DH_A, DH_ALPHA, DH_D, JOINT_POSITION_LIMIT_RAD, TCP_OFFSET_M
-
-Array = NDArray[np.float64]
 
 _D = np.asarray(DH_D)
 _A = np.asarray(DH_A)
@@ -69,7 +67,6 @@ def flange_to_tcp() -> Array:
 
 
 _TCP = flange_to_tcp()
-_TCP_INV: Array = np.asarray(np.linalg.inv(_TCP), dtype=np.float64)
 
 
 def fk_tcp(q: Array) -> Array:
@@ -285,12 +282,6 @@ def pose_from_xyz_rpy(xyz: Array, rpy: Array | tuple[float, float, float]) -> Ar
 def top_down_pose(xyz: Array | list[float], yaw_rad: float) -> Array:
     """TCP pose pointing straight down (tool z = −world z) with the fingers' closing axis at yaw."""
     return pose_from_xyz_rpy(np.asarray(xyz, dtype=float), (math.pi, 0.0, yaw_rad))
-
-
-def flange_inv() -> Array:
-    """Constant transform TCP → flange."""
-    out: Array = np.array(_TCP_INV, dtype=np.float64)
-    return out
 
 
 def grasp_axis_yaw(estimate: PoseEstimate) -> tuple[float, float]:

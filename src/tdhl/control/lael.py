@@ -16,14 +16,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.compensation import LearnedResidual, PIVelocityCompensator
 from tdhl.control.kinematics import lael_kinematics
 from tdhl.control.trajectory import CartesianSegment
 from tdhl.sim.robot import Robot
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -91,11 +89,6 @@ class CartesianController:
         self.last_ik_error_m = 0.0
 
     # -- targets -------------------------------------------------------------------------------
-    @property
-    def target_pose_world(self) -> Array:
-        """The pose the controller is driving to (end of the current segment)."""
-        return self._target_world.copy()
-
     def move_to(self, pose_world: Array, max_speed_m_s: float | None = None) -> float:
         """Start a straight-line move of the TCP to ``pose_world``; returns its duration (s)."""
         goal = np.asarray(pose_world, dtype=float)

@@ -12,11 +12,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.kinematics import rotation_log
-
-Array = NDArray[np.float64]
 
 
 def _axis_angle_matrix(rotvec: Array) -> Array:

@@ -163,7 +163,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         self._check_open("render")
         if self.render_mode != "rgb_array":
             return None
-        from tdhl.experiments.record import compose_frame
+        from tdhl.sim.compose import compose_frame
         from tdhl.sim.render import render_rgb
 
         cell = self.task.cell

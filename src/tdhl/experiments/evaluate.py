@@ -105,7 +105,10 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
             agent = agent.without_replanning()
         for i in indices:
             wall0 = time.perf_counter()
-            obs, _ = env.reset(seed=config.seed * SEED_STRIDE + int(i))
+            episode_seed = config.seed * SEED_STRIDE + int(i)
+            obs, _ = env.reset(seed=episode_seed)
+            if hasattr(agent, "reset_episode"):  # an agent's own randomness, per trial
+                agent.reset_episode(episode_seed)
             ticks = 0
             options: list[str] = []
             total = 0.0
@@ -247,6 +250,7 @@ def evaluate(
                 while not pending.ready():
                     drain(channel, bar, timeout_s=0.5)
                 parts = pending.get()
+                pool.close()
             except BaseException:
                 pool.terminate()
                 raise

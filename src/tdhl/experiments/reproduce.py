@@ -28,7 +28,6 @@ import fcntl
 import hashlib
 import json
 import multiprocessing as mp
-import re
 import shutil
 import sys
 import time
@@ -41,7 +40,13 @@ from typing import Any
 
 import yaml
 
-from tdhl.agents.registry import FLAT_ALGOS, base_config
+from tdhl.agents.registry import base_config
+from tdhl.agents.shipped import FLAT_ALGOS as FLAT_ALGOS
+from tdhl.agents.shipped import ROWS as ROWS
+from tdhl.agents.shipped import Row as Row
+from tdhl.agents.shipped import policies_dir as policies_dir
+from tdhl.agents.shipped import row_slug as row_slug
+from tdhl.agents.shipped import shipped_name as shipped_name
 from tdhl.experiments import progress as prog
 from tdhl.provenance import code_version, file_digest
 from tdhl.util import (
@@ -51,43 +56,6 @@ from tdhl.util import (
     lists_to_tuples,
     spawning_workers,
 )
-
-
-@dataclass(frozen=True)
-class Row:
-    """One algorithm row of the tables."""
-
-    name: str
-    algo: str
-    """``tdhl`` | ``hlrl`` | ``dqn`` | ``ppo`` | ``single_modal`` | ``scripted`` | ``oracle``."""
-    overrides: tuple[tuple[str, Any], ...] = ()
-    """agent config overrides (the ablation switches)."""
-    group: str = "main"
-    """``main`` (Tables 2-4), ``sota`` (Table 5), ``ablation`` (Figures 3-4) or
-    ``calibration``."""
-
-    @property
-    def trained(self) -> bool:
-        return self.algo not in ("scripted", "oracle")
-
-
-ROWS: tuple[Row, ...] = (
-    Row("TDHL-RL", "tdhl"),
-    Row("DQN", "dqn"),
-    Row("PPO", "ppo"),
-    Row("Single-Modal RL", "single_modal"),
-    Row("Traditional HL-RL", "hlrl"),
-    Row("TDHL-RL w/o MF", "tdhl", (("fusion", False),), "ablation"),
-    Row("TDHL-RL w/o AA", "tdhl", (("adaptive", False),), "ablation"),
-    Row("TDHL-RL w/o MF&AA", "tdhl", (("adaptive", False), ("fusion", False)), "ablation"),
-    Row("TactGNN-inspired", "tactgnn", (), "sota"),
-    Row("Bi-Touch-inspired", "bitouch", (), "sota"),
-    Row("Tactile-RL-inspired", "tactile_rl", (), "sota"),
-    Row("scripted", "scripted", (), "calibration"),
-    Row("oracle (privileged)", "oracle", (), "calibration"),
-)
-"""Every row the paper compares. The SOTA-inspired rows (Table 5) are re-implementations of each
-method's central idea (:mod:`tdhl.agents.sota`), not the published systems."""
 
 
 @dataclass(frozen=True)
@@ -301,21 +269,6 @@ class EvalCell:
 class Plan:
     train: list[TrainCell] = field(default_factory=list)
     evals: list[EvalCell] = field(default_factory=list)
-
-
-def row_slug(name: str) -> str:
-    """A file-name form of a row name: ``TDHL-RL w/o MF&AA`` → ``tdhl-rl-wo-mf-aa``."""
-    return re.sub(r"[^a-z0-9]+", "-", name.lower().replace("w/o", "wo")).strip("-")
-
-
-def shipped_name(row: Row, task: str) -> str:
-    """File name of ``row``'s shipped policy for ``task``."""
-    return f"{row_slug(row.name)}_{task}.{'zip' if row.algo in FLAT_ALGOS else 'pt'}"
-
-
-def policies_dir() -> Path:
-    """Where the package's shipped policies lie."""
-    return Path(str(resources.files("tdhl") / "assets" / "policies"))
 
 
 def tuned_path() -> Path:

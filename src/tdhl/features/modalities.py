@@ -72,6 +72,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.features.signal import (
     TIME_FEATURE_NAMES,
     StreamingLowpass,
@@ -87,7 +88,6 @@ from tdhl.features.signal import (
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.grid import TAXEL_AREA_M2, TAXELS_PER_SIDE, taxel_coords_1d
 
-Array = NDArray[np.float64]
 Vec32 = NDArray[np.float32]
 
 MODALITIES: tuple[str, ...] = ("pressure", "texture", "temperature")

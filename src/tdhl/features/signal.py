@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import signal as sps
 
-Array = NDArray[np.float64]
+from tdhl.arrays import Array
 
 N_TIME_FEATURES = 5
 """Length of the last axis of :func:`time_features`."""

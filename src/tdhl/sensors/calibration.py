@@ -16,12 +16,10 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter
 
+from tdhl.arrays import Array
 from tdhl.sensors.grid import TAXELS_PER_SIDE
-
-Array = NDArray[np.float64]
 
 CALIBRATION_SEED = 5250
 N_ARRAYS = 2

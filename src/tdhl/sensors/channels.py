@@ -12,14 +12,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sensors import _kernels as kn
 from tdhl.sensors.film import FilmConfig
 from tdhl.sensors.slip import SlipConfig
 from tdhl.sensors.texture import TextureConfig
-
-Array = NDArray[np.float64]
 
 
 class FastChannels:

@@ -25,8 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
-
+from tdhl.arrays import Array
 
 CONTACT_FORCE_N = 0.05
 """A pad counts as touching when its contact normal force exceeds this (N)."""

@@ -16,12 +16,10 @@ from typing import Any
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 from scipy.spatial import ConvexHull, QhullError
 
+from tdhl.arrays import Array
 from tdhl.sim.bodies import quat_matrix
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sim.ur5e import PAD_SIZE_M, PAD_THICKNESS_M
-
-Array = NDArray[np.float64]
 
 TAXELS_PER_SIDE = 32
 """FESTO-SMC-like 32×32 array."""

@@ -15,9 +15,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from tdhl.arrays import Array
 
 
 def measured_snr_db(clean: Array, noisy: Array) -> float:

@@ -24,11 +24,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sensors.grid import TAXEL_AREA_M2, TAXEL_PITCH_M
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

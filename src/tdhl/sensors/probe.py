@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.limits import Range, check_snr_db
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.grid import PAD_FACE_Z_M
@@ -28,8 +28,6 @@ from tdhl.sim.catalog import Catalog, ObjectSpec, load_catalog
 from tdhl.sim.robot import PAD_FRICTION
 from tdhl.sim.ur5e import GRIP_FORCE_MAX_N, PAD_SIZE_M, PAD_THICKNESS_M
 from tdhl.sim.world import World, WorldConfig
-
-Array = NDArray[np.float64]
 
 CONTROL_HZ = 100
 

@@ -63,10 +63,9 @@ import numpy as np
 import pybullet
 from numpy.typing import ArrayLike, NDArray
 
+from tdhl.arrays import Array
 from tdhl.sensors.grid import PAD_FACE_Z_M, TAXELS_PER_SIDE, taxel_centres
 from tdhl.sim.ur5e import PAD_SIZE_M, PAD_THICKNESS_M
-
-Array = NDArray[np.float64]
 
 DEFAULT_REACH_M = 0.01
 """Largest positive gap measured (m); farther surfaces read ``+inf``."""

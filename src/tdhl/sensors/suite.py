@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.limits import check_snr_db
 from tdhl.sensors import _kernels as kn
 from tdhl.sensors.calibration import load_calibration
@@ -51,8 +51,6 @@ from tdhl.sensors.texture import TextureConfig
 from tdhl.sensors.thermal import ThermalConfig, ThermalSensor
 from tdhl.sim.catalog import Material, ObjectSpec
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 HOOK_NAME = "tactile_suite"
 

@@ -14,9 +14,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from tdhl.arrays import Array
 
 
 @dataclass(frozen=True)
@@ -51,15 +50,6 @@ class ThermalConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ThermalConfig.{name} must be positive, got {value}")
-
-
-def contact_temperature_c(
-    pad_c: float, pad_effusivity: float, object_c: Array, object_effusivity: Array
-) -> Array:
-    """Interface temperature of two semi-infinite bodies (°C)."""
-    return (pad_effusivity * pad_c + object_effusivity * object_c) / (
-        pad_effusivity + object_effusivity
-    )
 
 
 class ThermalSensor:

@@ -8,11 +8,6 @@ ASSETS_DIR: Path = Path(__file__).resolve().parent.parent / "assets"
 ROBOT_URDF_NAME = "ur5e_2f85.urdf"
 
 
-def assets_dir() -> Path:
-    """Folder of the shipped assets (``tdhl/assets``)."""
-    return ASSETS_DIR
-
-
 def robot_urdf() -> Path:
     """Path of the shipped UR5e + gripper URDF; loads with plain ``pybullet.loadURDF``."""
     path = ASSETS_DIR / ROBOT_URDF_NAME

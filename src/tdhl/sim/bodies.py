@@ -18,13 +18,11 @@ from typing import Any
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 from scipy.spatial import ConvexHull
 
+from tdhl.arrays import Array
 from tdhl.sim.catalog import ObjectSpec, PartSpec, read_obj_vertices
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 CONE_SEGMENTS = 48
 _CLASS_RGBA: dict[str, tuple[float, float, float, float]] = {
@@ -137,10 +135,6 @@ class BodyBuilder:
         if key not in self._visual:
             self._visual[key] = self._create(part, visual=True)
         return self._visual[key]
-
-    @property
-    def cached_shape_count(self) -> int:
-        return len(self._collision) + len(self._visual)
 
     def adopt_caches(self, other: BodyBuilder) -> None:
         """Use ``other``'s shape caches (its world's physics server replaced this one's: the

@@ -14,12 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.limits import WIND_M_S, Range, check_speed_range
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 AIR_DENSITY_KG_M3 = 1.204  # dry air at 20 °C, sea level
 DRAG_COEFFICIENT = 1.05  # a cube face-on (Hoerner, Fluid-Dynamic Drag); spheres ≈ 0.47
@@ -120,12 +118,6 @@ class Wind:
             lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
         self._bodies[body_id] = hi - lo
         self._forces = []
-
-    def velocity_m_s(self) -> Array:
-        """Current wind velocity (horizontal, world frame)."""
-        return self.speed_m_s * np.array(
-            [math.cos(self.direction_rad), math.sin(self.direction_rad), 0.0]
-        )
 
     def drag_force_n(self, body_id: int) -> Array:
         """Drag on ``body_id`` now: ½ρC_dA|v_rel|v_rel (N, world frame)."""

@@ -13,12 +13,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sim.bodies import SpawnedObject, quat_matrix
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sim.assets import robot_urdf
 from tdhl.sim.ur5e import (
     ARM_JOINTS,
@@ -33,8 +33,6 @@ from tdhl.sim.ur5e import (
     JOINT_TORQUE_LIMIT_NM,
 )
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 PAD_LINKS = ("left_pad", "right_pad")
 FINGER_JOINTS = ("left_finger_joint", "right_finger_joint")
@@ -199,10 +197,6 @@ class Robot:
             self._fs = tuple(self._c.getJointStates(self.id, self.finger_joints))
             self._fs_key = key
         return self._fs
-
-    def finger_positions(self) -> Array:
-        """Finger joint values (m): distance of each pad face from the gripper centre plane."""
-        return np.array([s[0] for s in self._finger_states()])
 
     def opening_m(self) -> float:
         """Distance between the two pad faces (m)."""

@@ -13,11 +13,9 @@ from typing import Any
 
 import numpy as np
 import pybullet
-from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.sim.world import World
-
-Array = NDArray[np.float64]
 
 TABLE_TOP_Z_M = 0.0
 TABLE_FRICTION = 0.6

@@ -163,17 +163,10 @@ class World:
             known = ", ".join(sorted(self._bodies)) or "none"
             raise KeyError(f"no body named {name!r} in this world (known: {known})") from None
 
-    def has_body(self, name: str) -> bool:
-        return name in self._bodies
-
     def remove_body(self, name: str) -> None:
         """Remove a body. Collision shapes stay cached by the builder, so no shape is leaked."""
         body_id = self._bodies.pop(name)
         self.client.removeBody(body_id)
-
-    @property
-    def body_names(self) -> tuple[str, ...]:
-        return tuple(self._bodies)
 
     # -- state ---------------------------------------------------------------------------------
     def save_state(self) -> int:
@@ -186,12 +179,6 @@ class World:
         self._version += 1
         if step_count is not None:
             self._step_count = step_count
-
-    def remove_state(self, state_id: int) -> None:
-        self.client.removeState(state_id)
-
-    def reset_clock(self) -> None:
-        self._step_count = 0
 
     # -- a new physics server under the same world ---------------------------------------------
     @contextmanager

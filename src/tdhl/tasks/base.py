@@ -25,12 +25,13 @@ import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.grip import SlipLoop, SlipLoopConfig
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController
@@ -53,8 +54,6 @@ from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, GRIP_FORCE_MAX_N, GRIP_FORCE_MIN_N
 from tdhl.sim.world import World
 from tdhl.tasks.metrics import MetricsRecorder
-
-Array = NDArray[np.float64]
 
 LIGHTING_FACTORS: Mapping[str, float] = {"normal": 1.0, "dim": 3.0, "dark": 6.0}
 """Multiplier of the pose estimate's noise per named lighting setting (the paper's changed
@@ -553,16 +552,6 @@ def tcp_yaw(pose: Array) -> float:
 def top_down(xyz: Array | list[float], yaw_rad: float) -> Array:
     """A top-down TCP pose at ``xyz`` (clamped to the workspace) with closing-axis ``yaw_rad``."""
     return top_down_pose(clamp_to_workspace(np.asarray(xyz, dtype=float)), yaw_rad)
-
-
-@dataclass
-class StepResult:
-    """One env step's worth, from a task."""
-
-    reward: float
-    terminated: bool
-    truncated: bool
-    info: dict[str, Any] = field(default_factory=dict)
 
 
 class Task(ABC):

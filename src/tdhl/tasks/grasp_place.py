@@ -29,8 +29,10 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.kinematics import grasp_axis_yaw
 from tdhl.control.lael import CartesianController
+from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import Catalog, Material, ObjectSpec, load_catalog
 from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
@@ -61,8 +63,6 @@ from tdhl.tasks.base import (
 )
 from tdhl.tasks.metrics import EpisodeMetrics, MetricsRecorder
 from tdhl.tasks.reward import GRASP_WEIGHTS, RewardWeights
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -649,7 +649,7 @@ class GraspPlaceTask(Task):
         frame = cell.frame
         assert frame is not None and self._obj is not None
         force = frame.truth.normal_force_n
-        touching = bool((force > 0.05).all())
+        touching = bool((force > CONTACT_FORCE_N).all())
         bottom = self._bottom_z_m()
         if bottom > self._support_z_m + self.LIFT_CLEARANCE_M and touching:
             self._lifted = True
@@ -944,4 +944,4 @@ class GraspPlaceTask(Task):
 def cell_touching(cell: TaskCell) -> bool:
     """Both pads touch something (ground truth, from the suite's labelled truth)."""
     frame = cell.frame
-    return bool(frame is not None and np.all(frame.truth.normal_force_n > 0.05))
+    return bool(frame is not None and np.all(frame.truth.normal_force_n > CONTACT_FORCE_N))

@@ -18,9 +18,8 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
-Array = NDArray[np.float64]
+from tdhl.arrays import Array
 
 SENSOR_POWER_W = 2.5
 """Electrical power of the tactile sensors and their electronics, counted in the energy (W)."""

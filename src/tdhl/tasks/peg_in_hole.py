@@ -71,7 +71,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.kinematics import top_down_pose
+from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sensors.grid import PAD_FACE_Z_M, TAXEL_PITCH_M, taxel_coords_1d
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import ObjectSpec
@@ -90,8 +92,6 @@ from tdhl.tasks.base import (
 )
 from tdhl.tasks.metrics import MetricsRecorder
 from tdhl.tasks.reward import ASSEMBLY_WEIGHTS, RewardWeights
-
-Array = NDArray[np.float64]
 
 YAW_RAD = -math.pi / 2
 """TCP yaw of every motion: the closing axis along world y, the pads' plane = world x–z."""
@@ -838,7 +838,7 @@ class PegInHoleTask(Task):
         fixture_now = self._fixture_force_step_n
         self._fixture_force_step_n = 0.0
         force = frame.truth.normal_force_n
-        touching = bool(np.any(force > 0.05))
+        touching = bool(np.any(force > CONTACT_FORCE_N))
         holding = cell.robot.gripper_closing
         # Dropped: the gripper is closed on the peg (it had touched since the last close
         # command) yet no pad has touched it for a few ticks — one tick without contact is a
@@ -1392,7 +1392,7 @@ class PegInHoleTask(Task):
         """Flat episodes succeed the moment the peg is deep enough while both pads still hold
         it (ground truth; letting go of it is a drop, see :meth:`_on_tick`)."""
         frame = self._cell.frame
-        held = frame is not None and bool((frame.truth.normal_force_n > 0.05).all())
+        held = frame is not None and bool((frame.truth.normal_force_n > CONTACT_FORCE_N).all())
         if held and self._depth_m() >= self.config.success_depth_m:
             self._finish(None)
 

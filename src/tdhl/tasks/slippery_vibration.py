@@ -60,7 +60,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.arrays import Array
 from tdhl.control.kinematics import grasp_axis_yaw
+from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import ObjectSpec
 from tdhl.sim.estimate import PoseEstimate, PoseEstimator
@@ -85,8 +87,6 @@ from tdhl.tasks.base import (
 )
 from tdhl.tasks.metrics import MetricsRecorder
 from tdhl.tasks.reward import GRASP_WEIGHTS, RewardWeights
-
-Array = NDArray[np.float64]
 
 GRAVITY_M_S2 = 9.81
 
@@ -605,7 +605,7 @@ class SlipperyVibrationTask(Task):
         frame = cell.frame
         assert frame is not None and self._obj is not None
         force = frame.truth.normal_force_n
-        touching = bool(np.all(force > 0.05))
+        touching = bool(np.all(force > CONTACT_FORCE_N))
         pos = self._ball_pos()
         bottom = float(pos[2]) - self.radius_m
         rise = bottom - self.platform.top_z_m
@@ -644,7 +644,7 @@ class SlipperyVibrationTask(Task):
         if float(pos[2]) >= self.platform.top_z_m:
             return False
         frame = self._cell.frame
-        if frame is not None and np.any(frame.truth.normal_force_n > 0.05):
+        if frame is not None and np.any(frame.truth.normal_force_n > CONTACT_FORCE_N):
             return False
         near_cup = self._ball_cup_dist() < self.config.cup_inner_radius_m + 0.02
         return not near_cup
@@ -928,7 +928,7 @@ class SlipperyVibrationTask(Task):
         if self._done:
             return 0.0
         frame = self._cell.frame
-        touching = bool(frame is not None and np.all(frame.truth.normal_force_n > 0.05))
+        touching = bool(frame is not None and np.all(frame.truth.normal_force_n > CONTACT_FORCE_N))
         if self._lifted and touching:
             hold = min(1.0, self._held_max_s / self.config.hold_s)
             out = 0.3 + 0.2 * hold

@@ -140,7 +140,7 @@ def hpdl_forward_timings(calls: int = 500) -> dict[str, Any]:
 
     from tdhl.agents.tdhl.config import TDHLConfig
     from tdhl.agents.tdhl.network import HPDLNetwork, NumpyHPDL
-    from tdhl.experiments.bench import median_us
+    from tdhl.experiments.bench.timing import median_us
     from tdhl.util import cap_threads
 
     cap_threads(1)

@@ -1,35 +1,6 @@
-"""Micro-benchmarks behind ``tdhl bench``: every number is a ratio or rate measured in one run.
-
-Keys (sim, LAEL): ``bare_physics_steps_per_s`` (plain ``pybullet.stepSimulation`` on the scene's
-client), ``world_physics_steps_per_s`` (through :meth:`World.step` with the robot's hook
-registered), their ratio ``world_over_bare``, ``world_ff_physics_steps_per_s`` (with the
-inverse-dynamics feed-forward torques re-applied every step), ``ik_dls_us`` / ``ik_pybullet_us``
-(one IK solve near the current configuration) and ``lael_tick_us`` (one control tick's compute).
-
-Keys (tactile, :mod:`tdhl.experiments.tactile_bench`): ``pad_frame_us`` (one 32×32 pad frame,
-analytic), ``raytest_pad_frame_us`` / ``tinyrenderer_pad_frame_us`` (the same frame from
-``rayTestBatch`` / a TinyRenderer depth image), ``tactile_tick_us`` (a full suite tick while
-holding a 40 mm cube that covers both pads) with the ``physics_tick_us`` of those steps and
-their ratio; the same three with ``_sphere`` for a 20 mm sphere (light contact: cheap physics);
-``loop_*`` the cost of one full control tick (LAEL, physics + suite, read, features) in free space.
-
-Keys (flat env, :mod:`tdhl.experiments.env_bench`): ``flat_env_steps_per_s`` (control steps per
-second of the flat GraspPlace env's own time — its ``step`` and ``reset`` calls, default
-disturbances, all sensors and features on), ``flat_env_physics_ratio`` (the fraction of that
-time spent in ``stepSimulation``, i.e. physics steps per env second divided by bare physics
-steps per second on the same states), ``flat_env_physics_ceiling_steps_per_s`` (the control
-rate a zero-overhead env would reach: bare physics rate / physics steps per control step) and
-``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates);
-``reset_s_<task>`` (mean wall seconds of one ``reset`` of each task's flat env after a first: a
-freshly built physics server per episode).
-
-Keys (agent, :mod:`tdhl.experiments.agent_bench`): ``loop_latency_p50_ms`` /
-``loop_latency_p99_ms`` — one tactile frame → features → fusion → option decision, one core;
-``lael_tracking_error_mean_mm`` / ``_p95_mm`` — the LAEL's Cartesian tracking error in scripted
-GraspPlace episodes; ``lael_biased_servo_error_residual_{off,on}_mm`` — settled TCP error
-driving a biased servo without / with the learnable residual Φ*; ``hpdl_forward_torch_us`` /
-``hpdl_forward_numpy_us`` — one decision's network forward in torch and in its numpy twin.
-"""
+"""The sim and LAEL micro-benchmarks of ``tdhl bench``, and :func:`run_bench`, which gathers
+every key (listed in :mod:`tdhl.experiments.bench`) from them and the tactile, flat-env and
+agent benches."""
 
 from __future__ import annotations
 
@@ -45,6 +16,7 @@ import pybullet
 
 from tdhl.control.kinematics import fk_tcp, solve_ik
 from tdhl.control.lael import CartesianController
+from tdhl.experiments.bench.timing import median_us
 from tdhl.sim.bodies import BodyBuilder
 from tdhl.sim.catalog import load_catalog
 from tdhl.sim.robot import Robot
@@ -59,18 +31,6 @@ def _rate(fn: Callable[[int], None], n: int, repeats: int) -> list[float]:
         fn(n)
         rates.append(n / (time.perf_counter() - t0))
     return rates
-
-
-def median_us(fn: Callable[[], Any], n: int, warmup: bool = False) -> float:
-    """Median wall time of ``n`` calls of ``fn`` (µs); ``warmup`` makes one untimed call first."""
-    if warmup:
-        fn()
-    samples = []
-    for _ in range(n):
-        t0 = time.perf_counter_ns()
-        fn()
-        samples.append((time.perf_counter_ns() - t0) / 1000.0)
-    return float(statistics.median(samples))
 
 
 def _matrix_to_quat(rot: np.ndarray) -> list[float]:
@@ -153,14 +113,14 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     ik_dls_err = solve_ik(target, q).position_error_m
     tick = median_us(controller.tick, 200)
     world.close()
-    from tdhl.experiments.agent_bench import (
+    from tdhl.experiments.bench.agent import (
         hpdl_forward_timings,
         lael_residual_effect,
         lael_tracking_error,
         loop_latency_timings,
     )
-    from tdhl.experiments.env_bench import flat_env_timings, reset_timings
-    from tdhl.experiments.tactile_bench import (
+    from tdhl.experiments.bench.env import flat_env_timings, reset_timings
+    from tdhl.experiments.bench.tactile import (
         control_loop_timings,
         pad_frame_timings,
         tactile_tick_timings,

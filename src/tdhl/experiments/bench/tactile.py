@@ -334,7 +334,7 @@ def pad_frame_timings(quick: bool = False) -> dict[str, float]:
     the same Winkler distribution. ``tinyrenderer_pad_frame_us``: the gap map from a 32×32
     TinyRenderer depth image (as render-based tactile simulators do), then Winkler.
     """
-    from tdhl.experiments.bench import median_us
+    from tdhl.experiments.bench.timing import median_us
     from tdhl.sensors.grid import TAXELS_PER_SIDE
     from tdhl.sensors.pressure import contact_stiffness_pa_per_m, winkler_field
     from tdhl.sensors.probe import ProbeBench
