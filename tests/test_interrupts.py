@@ -113,11 +113,12 @@ def test_the_main_job_shows_progress_with_an_eta_at_once(tmp_path: Path) -> None
         if _group_alive(proc.pid):
             os.killpg(proc.pid, signal.SIGKILL)
     assert lines, "no progress line"
-    assert lines[0][0] < 15.0, lines
-    assert "cells to run" in lines[0][1], lines
-    assert "ETA" in lines[1][1] and "trials" in lines[1][1], lines
+    # By content, not position: a worker's warning may come between the progress lines.
+    plan = next((t for t, text in lines if "cells to run" in text), None)
+    assert plan is not None and plan < 15.0, lines
+    assert any("ETA" in text and "trials" in text for _, text in lines), lines
     assert re.search(r"ETA \d+(s|m\d\ds|h\d\dm)", lines[-1][1]), lines
-    assert rc == 130 and gone_s < 10.0
+    assert rc == 130 and gone_s < 10.0, (rc, gone_s, lines)
 
 
 def test_a_cell_key_covers_the_code_version_and_the_policy_it_reads(
@@ -184,3 +185,26 @@ def test_an_interrupted_eval_stops_its_workers_at_once(tmp_path: Path) -> None:
     assert rc == 130 and gone_s < 10.0, stderr[-2000:]
     assert "Traceback" not in stderr and "nothing was written" in stderr, stderr[-2000:]
     assert not out.exists()
+
+
+def test_a_stopped_workers_broken_fd_handover_prints_nothing(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tdhl import util
+
+    monkeypatch.setattr(sys, "excepthook", sys.__excepthook__)
+    util._quiet_peer_loss()
+    source = "def serve():\n    raise EOFError\n"
+    code = compile(source, "multiprocessing/resource_sharer.py", "exec")
+    scope: dict[str, object] = {}
+    exec(code, scope)
+    for exc_kind, fn in ((EOFError, scope["serve"]), (ValueError, None)):
+        try:
+            if fn is None:
+                raise ValueError("a real error")
+            fn()  # type: ignore[operator]
+        except exc_kind:
+            sys.excepthook(*sys.exc_info())  # type: ignore[arg-type]
+    err = capsys.readouterr().err
+    assert "EOFError" not in err  # the sharer thread's lost peer: silent
+    assert "ValueError: a real error" in err  # anything else still prints

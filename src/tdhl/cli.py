@@ -500,6 +500,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except KeyboardInterrupt as exc:
+        # Handled: a second signal from here on (during the exit) ends the process at once,
+        # with no traceback.
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         kept = exc.kept if isinstance(exc, Interrupted) else "nothing more was written"
         signum = interrupt_signum(exc)
         name = "SIGTERM" if signum == signal.SIGTERM else "SIGINT"

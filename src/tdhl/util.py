@@ -148,9 +148,35 @@ def _raise_terminated(signum: int, frame: Any) -> None:
 
 def install_interrupt_handlers() -> None:
     """Main process: SIGTERM raises :class:`Terminated`; SIGINT keeps Python's
-    ``KeyboardInterrupt``."""
+    ``KeyboardInterrupt``; a stopped worker's broken fd-sharing connection prints nothing
+    (:func:`_quiet_peer_loss`)."""
     signal.signal(signal.SIGTERM, _raise_terminated)
     signal.signal(signal.SIGINT, signal.default_int_handler)
+    _quiet_peer_loss()
+
+
+def _quiet_peer_loss() -> None:
+    """Drop the traceback that multiprocessing's resource-sharer thread prints when the peer
+    it hands a file descriptor to (torch tensors travel to pool workers that way) dies during
+    the hand-over — what a stopped worker does; it is reported through ``sys.excepthook``
+    straight from that thread. Every other error still prints."""
+    import sys
+
+    if getattr(sys.excepthook, "_tdhl_quiet", False):
+        return
+    previous = sys.excepthook
+
+    def hook(kind: type[BaseException], value: BaseException, tb: Any) -> None:
+        if issubclass(kind, (EOFError, ConnectionError)):
+            frame = tb
+            while frame is not None:
+                if frame.tb_frame.f_code.co_filename.endswith("resource_sharer.py"):
+                    return
+                frame = frame.tb_next
+        previous(kind, value, tb)
+
+    hook._tdhl_quiet = True  # type: ignore[attr-defined]
+    sys.excepthook = hook
 
 
 def worker_init() -> None:
@@ -160,6 +186,7 @@ def worker_init() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_sigterm)
     signal.signal(signal.SIGALRM, _worker_sigterm)  # the retry of a deferred exit
+    _quiet_peer_loss()
     die_with_parent()
     quiet_import_pybullet()
 
