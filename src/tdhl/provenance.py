@@ -19,7 +19,15 @@ _SUFFIXES = frozenset({".py", ".yaml", ".yml", ".urdf", ".obj", ".npz"})
 
 
 def file_digest(path: str | os.PathLike[str]) -> str:
-    """SHA-256 (first 16 hex digits) of a file's bytes; a clear error if it cannot be read."""
+    """SHA-256 (first 16 hex digits) of a file's bytes; a clear error if it cannot be read.
+    Memoised per (path, size, mtime): a cell's key is read many times per run."""
+    p = Path(path)
+    st = p.stat()
+    return _digest(str(p.resolve()), st.st_size, st.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=1024)
+def _digest(path: str, size: int, mtime_ns: int) -> str:
     p = Path(path)
     h = hashlib.sha256()
     try:

@@ -101,7 +101,6 @@ def normalize_modalities(value: object, name: str = "modalities") -> tuple[str, 
     or comma-separated names (``"pressure,texture"``). Raises :class:`ValueError` naming
     ``name``, the value and the known names.
     """
-    shown: object = value
     if isinstance(value, str):
         names: tuple[object, ...] = tuple(part.strip() for part in value.split(","))
     elif isinstance(value, (tuple, list)):
@@ -121,7 +120,7 @@ def normalize_modalities(value: object, name: str = "modalities") -> tuple[str, 
             else "empty"
         )
         raise ValueError(
-            f"{name}={shown!r}: {why}; give a non-empty set of distinct names from "
+            f"{name}={value!r}: {why}; give a non-empty set of distinct names from "
             f"{', '.join(MODALITIES)} (one name, a comma-separated string or a list)"
         )
     return tuple(str(m) for m in names)
