@@ -25,7 +25,7 @@ import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
@@ -166,14 +166,135 @@ class TaskSettings:
         return None if self.noise_snr_db is None else float(self.noise_snr_db)
 
 
+def no_r_high(skills: Any, event: str) -> float:
+    """The r_H rule of an option whose choice is judged by its outcome events alone (the
+    task's :meth:`Task._after_option` scores ``seated``, ``placed``...)."""
+    return 0.0
+
+
 @dataclass(frozen=True)
 class OptionSpec:
-    """One high-level option h ∈ 𝓗."""
+    """One high-level option h ∈ 𝓗, declared once: its name, where it is admissible, the
+    skill that runs it and its r_H rule.
+
+    ``run(skills, motions)`` executes the option on the task's skills object (the agent side:
+    belief + motion primitives, ``tdhl.tasks.<task>.skills``) and returns the event it ended
+    with; ``r_high(skills, event)`` scores the choice from that outcome. A task never looks an
+    option up by parsing its name: a parametrised option (a grip force, a speed) carries its
+    parameters in ``run`` (a :func:`functools.partial`)."""
 
     name: str
     phases: tuple[str, ...]
     """Task phases in which the option is admissible."""
     description: str
+    run: Callable[[Any, Motions], str] | None = field(default=None, compare=False, repr=False)
+    """The skill: (skills, motions) → event. None only while a task still dispatches in its own
+    ``_execute``."""
+    r_high: Callable[[Any, str], float] = field(default=no_r_high, compare=False, repr=False)
+    """(skills, event) → r_H in [−1, 1] before the task's own outcome rule."""
+
+
+@dataclass(frozen=True)
+class SeedStreams:
+    """Which child stream of an episode's seed draws what: ``default_rng([seed, k])``.
+
+    Declared once per task (:attr:`Task.streams`). The numbers are the ones each task has
+    always used, so seeded episodes stay what they were; :meth:`rng` is the only way a task
+    draws from its seed."""
+
+    scene: int = 0
+    """The episode's sampling: object, poses, hidden condition."""
+    vision: int = 1
+    """The pose estimator (the vision stand-in's errors)."""
+    wind: int = 2
+    obstacle: int = 3
+    sensors: int = 4
+    """The tactile suite's synthesis and noise (spawned in two)."""
+    extra: tuple[tuple[str, int], ...] = ()
+    """Task-specific streams by name (e.g. ``("grasp", 4)``)."""
+
+    def __post_init__(self) -> None:
+        ks = [self.scene, self.vision, self.wind, self.obstacle, self.sensors]
+        ks += [k for _, k in self.extra]
+        names = ["scene", "vision", "wind", "obstacle", "sensors"] + [n for n, _ in self.extra]
+        shared = {k for k in ks if ks.count(k) > 1}
+        # A task without wind or an obstacle may reuse their numbers for its own streams.
+        if shared and not all(names[ks.index(k)] in ("wind", "obstacle") for k in shared):
+            dup = {n: k for n, k in zip(names, ks, strict=True) if k in shared}
+            raise ValueError(f"SeedStreams: streams share a number: {dup}")
+
+    def number(self, stream: str) -> int:
+        extra = dict(self.extra)
+        if stream in extra:
+            return extra[stream]
+        if stream in ("scene", "vision", "wind", "obstacle", "sensors"):
+            return int(getattr(self, stream))
+        known = ", ".join(["scene", "vision", "wind", "obstacle", "sensors", *extra])
+        raise KeyError(f"unknown seed stream {stream!r}; known: {known}")
+
+    def rng(self, seed: int, stream: str) -> np.random.Generator:
+        """The generator of ``stream`` for the episode of ``seed``."""
+        return np.random.default_rng([seed, self.number(stream)])
+
+
+@dataclass
+class EpisodeState:
+    """What an episode has done so far, common to every task (a task keeps its own hidden
+    condition and ground-truth bookkeeping beside it). :meth:`Task.begin_episode` makes a new
+    one; :meth:`Task._finish` is the one place it ends."""
+
+    seed: int = 0
+    phase: str = ""
+    """The agent-side phase: which options are admissible (``done`` once judged)."""
+    done: bool = False
+    info: dict[str, Any] = field(default_factory=dict)
+    """The judged episode metrics (docs/design.md §5.6), once :attr:`done`."""
+    options_run: int = 0
+    flat_ticks: int = 0
+
+
+@dataclass(frozen=True)
+class Termination:
+    """One way an episode ends early, checked every ``every_ticks`` control ticks inside
+    options and flat steps (:meth:`Task._check`): ``test(task)`` returns the failure reason,
+    or None. The task's :attr:`Task.terminations` lists them in the order they are tried."""
+
+    name: str
+    """``force_limit`` | ``drop`` | ``timeout`` | ``unstable`` | ``off_table`` | ..."""
+    test: Callable[[Any], str | None]
+    event: str = "failed"
+    """The option event the check ends the option with (``timeout`` for the time limit)."""
+    every_ticks: int = 1
+
+
+def _timed_out(task: Task) -> str | None:
+    return "timeout" if task.cell.timed_out else None
+
+
+TIMEOUT = Termination("timeout", _timed_out, event="timeout")
+"""The episode's time limit (``TaskSettings.timeout_s``) ran out."""
+
+
+def unstable(bodies: Callable[[Any], tuple[int, ...]], every_ticks: int = 10) -> Termination:
+    """The simulation blew up (:meth:`TaskCell.check_stable` on the robot and ``bodies(task)``)."""
+
+    def test(task: Task) -> str | None:
+        try:
+            task.cell.check_stable(bodies(task))
+        except Unstable as exc:
+            return f"unstable: {exc}"
+        return None
+
+    return Termination("unstable", test, every_ticks=every_ticks)
+
+
+def off_table(body: Callable[[Any], int], every_ticks: int = 10) -> Termination:
+    """The object fell below the table top (:meth:`TaskCell.off_table`)."""
+
+    def test(task: Task) -> str | None:
+        return "fell off the table" if task.cell.off_table(body(task)) else None
+
+    return Termination("off_table", test, every_ticks=every_ticks)
 
 
 @dataclass
@@ -377,6 +498,25 @@ class TaskCell:
         self.slip_response.reset()
         self.t0_s = self.world.time_s
 
+    def start_disturbances(
+        self,
+        seed: int,
+        streams: SeedStreams,
+        exposed: tuple[int, ...] = (),
+        keep_clear_xy: tuple[tuple[float, float], ...] = (),
+    ) -> None:
+        """Start the episode's wind (blowing on ``exposed``) and obstacle crossing (clear of
+        ``keep_clear_xy``) from their seed streams — after :meth:`start_clock`, so the
+        obstacle's schedule counts from the episode's start."""
+        if self.wind is not None:
+            self.wind.reset(streams.rng(seed, "wind"))
+            for body_id in exposed:
+                self.wind.expose(body_id)
+        if self.obstacle is not None:
+            self.obstacle.reset(
+                self.t0_s, streams.rng(seed, "obstacle"), keep_clear_xy=keep_clear_xy
+            )
+
     def close(self) -> None:
         self.suite.close()
         self.world.close()
@@ -565,8 +705,19 @@ class Task(ABC):
     estimate_dim: int
     """Length of :meth:`estimate`."""
 
+    streams: ClassVar[SeedStreams] = SeedStreams()
+    """What each child stream of an episode's seed draws (see :class:`SeedStreams`)."""
+    terminations: ClassVar[tuple[Termination, ...]] = ()
+    """The early ends :meth:`_check` tries, in order (force limit, drop, timeout, ...)."""
+
     def __init__(self, settings: TaskSettings) -> None:
         self.settings = settings
+        self.episode = EpisodeState()
+
+    def begin_episode(self, seed: int, phase: str) -> EpisodeState:
+        """A new :class:`EpisodeState` for the episode of ``seed``, starting in ``phase``."""
+        self.episode = EpisodeState(seed=seed, phase=phase)
+        return self.episode
 
     # -- episode -------------------------------------------------------------------------------
     @abstractmethod
@@ -574,7 +725,7 @@ class Task(ABC):
         """Start a seeded episode (same seed → same episode)."""
 
     _cell: TaskCell
-    _phase: str
+    episode: EpisodeState
 
     @property
     def cell(self) -> TaskCell:
@@ -583,17 +734,54 @@ class Task(ABC):
     @property
     def phase(self) -> str:
         """The current phase (decides which options are admissible)."""
-        return self._phase
+        return self.episode.phase
+
+    # Shorthands of the episode state (read and written by the tasks' code).
+    @property
+    def _phase(self) -> str:
+        return self.episode.phase
+
+    @_phase.setter
+    def _phase(self, value: str) -> None:
+        self.episode.phase = value
+
+    @property
+    def _done(self) -> bool:
+        return self.episode.done
+
+    @_done.setter
+    def _done(self, value: bool) -> None:
+        self.episode.done = value
+
+    @property
+    def _info(self) -> dict[str, Any]:
+        return self.episode.info
+
+    @_info.setter
+    def _info(self, value: dict[str, Any]) -> None:
+        self.episode.info = value
+
+    @property
+    def _options_run(self) -> int:
+        return self.episode.options_run
+
+    @_options_run.setter
+    def _options_run(self, value: int) -> None:
+        self.episode.options_run = value
+
+    @property
+    def _flat_ticks(self) -> int:
+        return self.episode.flat_ticks
+
+    @_flat_ticks.setter
+    def _flat_ticks(self, value: int) -> None:
+        self.episode.flat_ticks = value
 
     @abstractmethod
     def estimate(self) -> NDArray[np.float32]:
         """The noisy object/target estimate an agent may see (vision stand-in)."""
 
     # -- hooks of the option / flat templates below --------------------------------------------
-    _done: bool = False
-    _info: dict[str, Any]
-    _options_run: int = 0
-    _flat_ticks: int = 0
     _estimate_memo: tuple[object, tuple[float, ...], NDArray[np.float32]] | None = None
 
     def _memo_estimate(
@@ -606,9 +794,21 @@ class Task(ABC):
             memo = self._estimate_memo = (est, extra, build())
         return memo[2].copy()
 
-    def _execute(self, name: str, motions: Motions) -> tuple[str, float]:
-        """Run option ``name``; (event, r_high). Raise :class:`OptionAbort` to end the episode."""
-        raise NotImplementedError
+    skills: Any
+    """The agent side (belief + option code) the options' ``run`` functions act on."""
+
+    def _execute(self, spec: OptionSpec, motions: Motions) -> tuple[str, float]:
+        """Run option ``spec`` on :attr:`skills`; (event, r_high). A per-tick check raises
+        :class:`OptionAbort` to end the episode."""
+        if spec.run is None:  # pragma: no cover - every option declares its skill
+            raise TaskError(f"option {spec.name!r} of {self.name} has no skill")
+        event = spec.run(self.skills, motions)
+        return self._after_option(event, spec.r_high(self.skills, event))
+
+    def _after_option(self, event: str, r_high: float) -> tuple[str, float]:
+        """The task's outcome rule, applied after every option: end the episode on an event
+        that completes it (``placed``, ``seated``...) and score it; default: as the skill says."""
+        return event, r_high
 
     def _potential(self) -> float:
         """Task progress in [0, 1] (r_S is its change over an option)."""
@@ -617,12 +817,26 @@ class Task(ABC):
     def _flat_potential(self) -> float:
         return self._potential()
 
-    def _check(self) -> None:  # noqa: B027 (optional hook)
-        """Per-tick ground-truth checks: raise :class:`OptionAbort` (crush, drop, timeout...)."""
+    def _check(self) -> None:
+        """Per-tick ground-truth checks: the first of :attr:`terminations` that fires raises
+        :class:`OptionAbort` (crush, drop, timeout...)."""
+        ticks = self._cell.stats.ticks
+        for term in self.terminations:
+            if term.every_ticks > 1 and ticks % term.every_ticks:
+                continue
+            reason = term.test(self)
+            if reason is not None:
+                raise OptionAbort(term.event, reason)
+
+    def _judge(self, aborted: str | None) -> dict[str, Any]:
+        """The episode's metrics (``aborted``: the failure reason, None after a regular end)."""
+        raise NotImplementedError
 
     def _finish(self, aborted: str | None) -> None:
-        """Judge the episode (``aborted``: the failure reason, None after a regular end)."""
-        raise NotImplementedError
+        """The one way an episode ends: judge it, mark it done."""
+        self.episode.info = self._judge(aborted)
+        self.episode.done = True
+        self.episode.phase = "done"
 
     def _refresh_estimate(self) -> None:  # noqa: B027 (optional hook)
         """A new vision estimate (at each decision; every 10 ticks in flat control)."""
@@ -656,7 +870,8 @@ class Task(ABC):
         self._refresh_estimate()
         motions = Motions(cell, self._check)
         try:
-            event, r_high = self._execute(spec.name, motions)
+            # TEMP(issue 15): tasks not yet on skills dispatch by name in their own _execute
+            event, r_high = self._execute(spec if spec.run is not None else spec.name, motions)  # type: ignore[arg-type]
         except OptionAbort as abort:
             event = abort.event
             self._finish(abort.reason)
@@ -757,7 +972,7 @@ class Task(ABC):
         """Release the simulator (safe to call twice)."""
         self.cell.close()
 
-    def restore_cell(self, seed: int, sensor_stream: int) -> None:
+    def restore_cell(self, seed: int, sensor_stream: int | None = None) -> None:
         """Start an episode's scene: :meth:`TaskCell.restore`, on a freshly built physics server
         once this one has run an episode.
 
@@ -772,6 +987,8 @@ class Task(ABC):
         """
         if self._cell.used:
             self._fresh_server()
+        if sensor_stream is None:
+            sensor_stream = self.streams.sensors
         self._cell.restore(seed, sensor_stream)
 
     def _fresh_server(self) -> None:
