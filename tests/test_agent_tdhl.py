@@ -16,7 +16,7 @@ import torch
 
 from fake_option_env import FakeOptionEnv
 from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
-from tdhl.agents.tdhl.agent import _gae
+from tdhl.agents.tdhl.buffer import gae as _gae
 
 TESTS = Path(__file__).parent
 SMALL = dict(hidden=(32, 16), d_model=8, lstm_hidden=8, round_episodes=8, batch_size=16)
@@ -318,8 +318,9 @@ def test_a_checkpointed_trajectory_keeps_its_bootstrap_observation() -> None:
     return bootstraps from (else a resumed run would differ from an uninterrupted one)."""
     import numpy as np
 
-    from tdhl.agents.tdhl.agent import _traj_from_dict, _traj_to_dict
-    from tdhl.agents.tdhl.rollout import Trajectory
+    from tdhl.agents.tdhl.buffer import Trajectory
+    from tdhl.agents.tdhl.checkpoint_format import traj_from_dict as _traj_from_dict
+    from tdhl.agents.tdhl.checkpoint_format import traj_to_dict as _traj_to_dict
 
     rng = np.random.default_rng(0)
     t_len, d, s, n = 3, 5, 4, 6

@@ -248,8 +248,7 @@ def test_train_then_eval_a_tdhl_policy(tmp_path: Path) -> None:
 
 
 def test_the_cli_offers_every_trainable_algo() -> None:
-    # cli.TRAIN_ALGOS is spelled out (so --help needs no heavy import); it must not drift.
-    from tdhl.agents.registry import LEARNED_ALGOS
+    from tdhl.agents.algos import LEARNED_ALGOS
     from tdhl.cli import TRAIN_ALGOS
 
     assert TRAIN_ALGOS == LEARNED_ALGOS

@@ -9,13 +9,13 @@ from tdhl.sim.bodies import BodyBuilder
 from tdhl.sim.catalog import load_catalog
 from tdhl.sim.disturbances import (
     AIR_DENSITY_KG_M3,
-    DisturbanceConfig,
     MovingObstacle,
     Wind,
     WindConfig,
 )
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
 from tdhl.sim.world import World
+from tdhl.tasks.scenarios import scenario
 
 
 def test_drag_force_is_half_rho_cd_a_v2(world: World) -> None:
@@ -104,9 +104,9 @@ def test_obstacle_waits_until_its_entry_point_is_clear(world: World) -> None:
 
 
 def test_levels() -> None:
-    assert DisturbanceConfig.level("none").wind is None
-    assert DisturbanceConfig.level("stress").wind.speed_range_m_s == (7.0, 10.0)  # type: ignore[union-attr]
+    assert scenario("none").disturbance.wind is None
+    assert scenario("stress").disturbance.wind.speed_range_m_s == (7.0, 10.0)  # type: ignore[union-attr]
     with pytest.raises(ValueError, match="unknown disturbance level"):
-        DisturbanceConfig.level("hurricane")
+        scenario("hurricane")
     with pytest.raises(ValueError, match="speed_range"):
         WindConfig(speed_range_m_s=(5.0, 1.0))

@@ -92,8 +92,9 @@ def test_objects_rest_on_a_5_to_15_degree_slope_and_the_oracle_places_them() -> 
                 obs, _, done, _, info = env.step(action)
                 if not first:  # the first grasp came along the plate's normal (1° noise each way)
                     first = True
-                    assert task._grasp_pose_m is not None
-                    tool_z = task._grasp_pose_m[:3, 2]
+                    grasp_pose = task.skills.belief.grasp_pose_m
+                    assert grasp_pose is not None
+                    tool_z = grasp_pose[:3, 2]
                     tilted_grasps += int(float(np.dot(-tool_z, normal)) > math.cos(math.radians(5)))
             wins += int(info["success"])
         assert tilted_grasps == len(sloped)

@@ -1,80 +1,83 @@
-"""GraspPlace task: seeded episodes, disturbance levels, the ground-truth verdict."""
+"""GraspPlace task: seeded episodes, disturbance levels, episodes of a given object."""
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
+import gymnasium as gym
 import numpy as np
 import pytest
 
-from tdhl.tasks.grasp_place import GraspPlaceConfig, GraspPlaceScene, GroundTruthMonitor
+import tdhl  # noqa: F401  (registers the env ids)
+from tdhl.tasks.base import TaskError, TaskSettings
+from tdhl.tasks.grasp_place import GraspPlaceConfig, GraspPlaceTask
 
 
 @pytest.fixture(scope="module")
-def scene() -> GraspPlaceScene:
-    s = GraspPlaceScene(config=GraspPlaceConfig(disturbance="default"))
-    yield s  # type: ignore[misc]
-    s.close()
+def task() -> Iterator[GraspPlaceTask]:
+    t = GraspPlaceTask(TaskSettings(disturbance="default", surface="flat"))
+    yield t
+    t.close()
 
 
-def _pose(scene: GraspPlaceScene, body: int) -> tuple[float, ...]:
-    pos, orn = scene.world.client.getBasePositionAndOrientation(body)
-    return (*pos, *orn)
+def _truth(task: GraspPlaceTask) -> tuple[str, tuple[float, ...], tuple[float, float]]:
+    p = task.privileged()
+    return p["object"], (*p["position_m"], *p["orientation_xyzw"]), p["target_xy"]
 
 
-def test_same_seed_same_episode_different_seed_different(scene: GraspPlaceScene) -> None:
-    a = scene.reset(7)
-    pose_a, target_a, wind_a = _pose(scene, a.obj.body_id), a.target_xy, scene.wind.mean_speed_m_s  # type: ignore[union-attr]
-    scene.reset(8)
-    b = scene.reset(7)
-    assert a.spec.name == b.spec.name and target_a == b.target_xy
-    assert pose_a == _pose(scene, b.obj.body_id)
-    assert scene.wind is not None and scene.wind.mean_speed_m_s == wind_a
-    names = {scene.reset(seed).spec.name for seed in range(12)}
+def test_same_seed_same_episode_different_seed_different(task: GraspPlaceTask) -> None:
+    task.reset(7)
+    a, wind_a = _truth(task), task.cell.wind.mean_speed_m_s  # type: ignore[union-attr]
+    task.reset(8)
+    task.reset(7)
+    assert _truth(task) == a
+    assert task.cell.wind is not None and task.cell.wind.mean_speed_m_s == wind_a
+    names = set()
+    for seed in range(12):
+        task.reset(seed)
+        names.add(task.privileged()["object"])
     assert len(names) > 3  # draws really vary over the set
-    dist = np.hypot(*(np.asarray(b.target_xy) - np.asarray(pose_a[:2])))
+    _, pose, target = a
+    dist = np.hypot(*(np.asarray(target) - np.asarray(pose[:2])))
     assert 0.10 < dist < 0.31
 
 
-def test_default_disturbances_are_active(scene: GraspPlaceScene) -> None:
+def test_default_disturbances_are_active(task: GraspPlaceTask) -> None:
     crossings = []
     for seed in range(12):
-        scene.reset(seed)
-        hooks = scene.world.hook_names
+        task.reset(seed)
+        hooks = task.cell.world.hook_names
         assert "wind" in hooks
-        assert scene.wind is not None and 0.0 <= scene.wind.mean_speed_m_s <= 5.0
+        assert task.cell.wind is not None and 0.0 <= task.cell.wind.mean_speed_m_s <= 5.0
         crossings.append("obstacle_drive" in hooks)
-    # "An occasional moving obstacle": some episodes have a crossing, some do not (p = 0.5).
+    # "An occasional moving obstacle": some episodes have a crossing, some do not.
     assert 0 < sum(crossings) < len(crossings)
 
 
 def test_bad_config_is_a_clear_error() -> None:
     with pytest.raises(ValueError, match="disturbance"):
-        GraspPlaceConfig(disturbance="hurricane")
+        GraspPlaceTask(TaskSettings(disturbance="hurricane"))
     with pytest.raises(ValueError, match="target_distance_m"):
         GraspPlaceConfig(target_distance_m=(0.3, 0.1))
-    with pytest.raises(ValueError, match="no_such_tag"):
-        GraspPlaceScene(config=GraspPlaceConfig(object_set="no_such_tag"))
+    with pytest.raises(TaskError, match="no_such_tag"):
+        GraspPlaceTask(TaskSettings(object_set="no_such_tag"))
 
 
-def test_verdict_from_ground_truth(scene: GraspPlaceScene) -> None:
-    c = scene.world.client
-    ep = scene.reset(3, scene.catalog.get("steel_cube_40"))
-    monitor = GroundTruthMonitor(scene, ep)
-    # Left where it was: too far from the target.
-    verdict = monitor.judge()
-    assert not verdict.success and "placement error" in verdict.reason
-    # Put it on the target (as a perfect placement would) and let it settle.
-    pos, orn = c.getBasePositionAndOrientation(ep.obj.body_id)
-    c.resetBasePositionAndOrientation(ep.obj.body_id, (*ep.target_xy, pos[2]), orn)
-    for _ in range(30):
-        scene.world.step(10)
-        monitor.tick()
-    verdict = monitor.judge()
-    assert verdict.success, verdict.reason
-    assert verdict.placement_error_m < 0.002
-    m = verdict.metrics
-    assert m.time_s == pytest.approx(0.3) and m.energy_j >= 2.5 * 0.3  # sensor power at least
-    assert m.success and 0.0 < m.quality <= 10.0 and m.slip_events == 0
-    # A crushing peak force fails the episode even when the placement is right.
-    monitor.peak_pad_force_n = ep.spec.material.max_force_n
-    assert "peak force" in monitor.judge().reason
-    assert "aborted: x" in monitor.judge("aborted: x").reason
+def test_an_env_episode_of_a_given_object() -> None:
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none")
+    try:
+        task = env.unwrapped.task  # type: ignore[attr-defined]
+        for name in ("steel_cube_40", "pla_cube_50"):
+            env.reset(seed=3, options={"object": name})
+            assert task.privileged()["object"] == name
+        # The object given, the rest of the episode is drawn from the seed as always.
+        env.reset(seed=3, options={"object": "pla_cube_50"})
+        first = _truth(task)
+        env.reset(seed=4, options={"object": "pla_cube_50"})
+        assert _truth(task)[1:] != first[1:]
+        env.reset(seed=3, options={"object": "pla_cube_50"})
+        assert _truth(task) == first
+        with pytest.raises(TaskError, match=r"'glass_ball' is not in the env's object set"):
+            env.reset(seed=3, options={"object": "glass_ball"})  # not a train object
+    finally:
+        env.close()

@@ -30,8 +30,9 @@ from tdhl.sim.catalog import (
     load_catalog,
     max_holdable_mass_kg,
 )
-from tdhl.sim.disturbances import DisturbanceConfig, WindConfig
+from tdhl.sim.disturbances import WindConfig
 from tdhl.tasks.base import TaskCell, TaskError, TaskSettings
+from tdhl.tasks.scenarios import scenario
 
 SHIPPED = load_catalog()
 
@@ -143,7 +144,7 @@ def test_the_letters_of_a_name_are_not_names() -> None:
 def test_stress_scenario_and_presets_are_in_range() -> None:
     stress = TaskSettings(disturbance="stress")
     assert stress.snr_db() in SNR_DB
-    wind = DisturbanceConfig.level("stress").wind
+    wind = scenario("stress").disturbance.wind
     assert wind is not None and all(v in WIND_M_S for v in wind.speed_range_m_s)
     for preset in PRESETS.values():
         assert preset.timeout_s in TIMEOUT_S, preset.name

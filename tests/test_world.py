@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import gc
 import pickle
+from typing import Any
 
 import numpy as np
 import psutil
@@ -13,7 +14,6 @@ import pytest
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.experiments.bench import run_bench
-from tdhl.experiments.scripted_demo import GraspPlaceCell
 from tdhl.sim.bodies import BodyBuilder
 from tdhl.sim.catalog import load_catalog
 from tdhl.sim.robot import Robot
@@ -95,35 +95,59 @@ def test_save_restore_reproduces_the_future(robot_world: tuple[World, Robot]) ->
     assert np.array_equal(first, robot.joint_state()[0])
 
 
+def _scripted_ticks(env: Any, name: str, seed: int, ticks: int) -> np.ndarray:
+    """The observations of the first ``ticks`` steps of a scripted episode, stacked."""
+    from tdhl.agents.scripted import ScriptedGraspPlace
+
+    policy = ScriptedGraspPlace()
+    obs, _ = env.reset(seed=seed, options={"object": name})
+    rows = []
+    for _ in range(ticks):
+        obs, *_ = env.step(policy.act(obs))
+        rows.append(np.concatenate([obs["proprio"], obs["tactile"], obs["estimate"]]))
+    return np.stack(rows)
+
+
 def test_episode_does_not_depend_on_history() -> None:
-    """A seeded episode gives the same outcome first or after other episodes (restored state)."""
-    cell = GraspPlaceCell()
-    spec = cell.catalog.get("pla_cube_50")
-    first = cell.run_episode(spec, seed=3)
-    cell.run_episode(cell.catalog.get("steel_sphere_25"), seed=1)
-    again = cell.run_episode(spec, seed=3)
-    cell.close()
-    assert first.success and again.success
-    assert first.placement_error_m == again.placement_error_m
-    assert first.peak_pad_force_n == again.peak_pad_force_n
+    """A seeded episode is the same first or after another episode (a fresh server per
+    reset): its first 4 s — approach, descent, the grasp's contact, the lift — bit for bit."""
+    import gymnasium as gym
+
+    import tdhl  # noqa: F401  (registers the env ids)
+
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none")
+    try:
+        first = _scripted_ticks(env, "pla_cube_50", 3, 400)
+        _scripted_ticks(env, "steel_sphere_25", 1, 400)
+        again = _scripted_ticks(env, "pla_cube_50", 3, 400)
+    finally:
+        env.close()
+    assert np.array_equal(first, again)
 
 
-def test_2000_resets_grow_memory_less_than_50mb() -> None:
-    from tdhl.tasks.grasp_place import GraspPlaceConfig, GraspPlaceScene
+@pytest.mark.slow
+def test_300_resets_grow_memory_less_than_8mb() -> None:
+    """Every reset builds a fresh physics server under the task; nothing of the old one may
+    stay behind (8 MB over 300 resets: the 25 kB per reset the scene was once held to)."""
+    from tdhl.tasks.base import TaskSettings
+    from tdhl.tasks.grasp_place import GraspPlaceConfig, GraspPlaceTask
 
-    scene = GraspPlaceScene(config=GraspPlaceConfig(settle_steps=1, disturbance="default"))
+    task = GraspPlaceTask(
+        TaskSettings(disturbance="default"),
+        GraspPlaceConfig(settle_steps=1),
+    )
     specs = load_catalog().select("train")
     proc = psutil.Process()
-    for i in range(100):  # warm up allocator and shape caches
-        scene.reset(i, specs[i % len(specs)])
+    for i in range(50):  # warm up allocator and shape caches
+        task.reset(i, specs[i % len(specs)])
     gc.collect()
     before = proc.memory_info().rss
-    for i in range(2000):
-        scene.reset(i, specs[i % len(specs)])
+    for i in range(300):
+        task.reset(i, specs[i % len(specs)])
     gc.collect()
     grown_mb = (proc.memory_info().rss - before) / 2**20
-    scene.close()
-    assert grown_mb < 50, f"RSS grew {grown_mb:.1f} MB over 2000 resets"
+    task.close()
+    assert grown_mb < 8, f"RSS grew {grown_mb:.1f} MB over 300 resets"
 
 
 def test_world_wrapper_costs_less_than_10_percent() -> None:

@@ -14,6 +14,11 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+# Both tables import nothing heavy (the agents and task classes load on first use), so
+# `tdhl --help` stays fast; tests/test_tables.py checks it.
+from tdhl.agents.algos import ALGOS, HIERARCHICAL, LEARNED_ALGOS, algo_spec
+from tdhl.tasks.registry import TASK_NAMES
+
 
 def _human(value: Any) -> str:
     """A value rounded for people (4 significant digits; JSON keeps full precision)."""
@@ -172,7 +177,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
             raise ValueError(f"--set expects KEY=VALUE, got {item!r}")
         overrides[key.strip()] = json.loads(raw) if raw.strip() else raw
     if args.no_fusion or args.no_adaptive:
-        if args.algo not in ("tdhl", "hlrl"):
+        if algo_spec(args.algo).kind != HIERARCHICAL:
             raise ValueError("--no-fusion / --no-adaptive are TDHL-RL ablations (--algo tdhl)")
         if args.no_fusion:
             overrides["fusion"] = False
@@ -284,9 +289,59 @@ def _cmd_record(args: argparse.Namespace) -> int:
     return 0
 
 
-TASK_NAMES = ("grasp_place", "slippery_vibration", "peg_in_hole")
-TRAIN_ALGOS = ("tdhl", "hlrl", "dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
-"""``tdhl.agents.registry.LEARNED_ALGOS``, spelled out so that ``--help`` stays fast."""
+TRAIN_ALGOS = LEARNED_ALGOS
+"""``tdhl train`` / ``tdhl tune --algo``: the learned algos of :data:`~tdhl.agents.algos.ALGOS`."""
+
+# Spelled out because their tables live in modules that load the simulator (which --help must
+# not); tests/test_tables.py pins each to its table.
+DISTURBANCE_LEVELS = ("none", "default", "stress")
+"""``tdhl.tasks.scenarios.LEVELS``."""
+LIGHTINGS = ("normal", "dim", "dark")
+"""The keys of ``tdhl.tasks.base.LIGHTING_FACTORS``."""
+SURFACES = ("auto", "flat", "slope")
+"""``tdhl.tasks.base.SURFACES``."""
+PRESET_NAMES = ("smoke", "demo", "quick", "ablation", "paper")
+"""The keys of ``tdhl.experiments.reproduce.PRESETS``."""
+
+
+def _task_arg(parser: argparse.ArgumentParser) -> None:
+    """``--task`` (required), one of the task registry's."""
+    parser.add_argument("--task", required=True, choices=TASK_NAMES)
+
+
+def _env_args(parser: argparse.ArgumentParser, generalisation: bool = False) -> None:
+    """The env every command that runs an agent builds, alike in each: ``--task``,
+    ``--objects``, ``--object-set``, ``--disturbance`` (the fields of
+    :class:`~tdhl.tasks.base.TaskSettings` of the same names); with ``generalisation`` (what
+    ``tdhl eval`` varies beyond training) also ``--lighting``, ``--surface``,
+    ``--wind-m-s``."""
+    _task_arg(parser)
+    parser.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
+    parser.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
+    parser.add_argument(
+        "--disturbance",
+        default="default",
+        choices=DISTURBANCE_LEVELS,
+        help="disturbance level: sensor noise, wind, obstacle, object set (default: default)",
+    )
+    if not generalisation:
+        return
+    parser.add_argument("--lighting", default="normal", choices=LIGHTINGS)
+    parser.add_argument(
+        "--surface",
+        default="auto",
+        choices=SURFACES,
+        help="GraspPlace: the level's mix of table and 5-15 degree slopes (auto), always the "
+        "table (flat) or always a slope",
+    )
+    parser.add_argument(
+        "--wind-m-s",
+        type=float,
+        nargs=2,
+        metavar=("LO", "HI"),
+        default=None,
+        help="mean wind speed range (m/s) instead of the level's, e.g. 5 7",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -332,7 +387,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sc = sub.add_parser(
         "scripted",
-        help="the scripted grasp-and-place (calibration) over every object of a catalog set",
+        help="the scripted grasp-and-place policy on the flat GraspPlace env (calibration), "
+        "every object of a catalog set × seeds, judged by the task",
     )
     sc.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
     sc.add_argument("--object-set", default="train", help="catalog tag to select objects")
@@ -350,37 +406,13 @@ def build_parser() -> argparse.ArgumentParser:
     sc.set_defaults(func=_cmd_scripted)
 
     ev = sub.add_parser("eval", help="evaluate an agent on a task (metrics with 95 %% CIs)")
-    ev.add_argument(
-        "--algo",
-        required=True,
-        help="tdhl | hlrl | dqn | ppo | single_modal | tactgnn | bitouch | tactile_rl | oracle | "
-        "scripted | random | fixed:<option>",
-    )
+    ev.add_argument("--algo", required=True, help=" | ".join(ALGOS))
     ev.add_argument(
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
     )
-    ev.add_argument("--task", required=True, choices=TASK_NAMES)
+    _env_args(ev, generalisation=True)
     ev.add_argument("--trials", type=_positive_int, default=100, help="episodes (default 100)")
     ev.add_argument("--seed", type=int, default=0, help="base seed of the trials")
-    ev.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
-    ev.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
-    ev.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
-    ev.add_argument("--lighting", default="normal", choices=("normal", "dim", "dark"))
-    ev.add_argument(
-        "--surface",
-        default="auto",
-        choices=("auto", "flat", "slope"),
-        help="GraspPlace: the level's mix of table and 5-15 degree slopes (auto), always the "
-        "table (flat) or always a slope",
-    )
-    ev.add_argument(
-        "--wind-m-s",
-        type=float,
-        nargs=2,
-        metavar=("LO", "HI"),
-        default=None,
-        help="mean wind speed range (m/s) instead of the level's, e.g. 5 7",
-    )
     _workers_arg(ev, "parallel worker processes")
     ev.add_argument(
         "--no-adaptive",
@@ -396,10 +428,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--algo",
         required=True,
         choices=TRAIN_ALGOS,
-        help="tdhl (TDHL-RL), hlrl (Traditional HL-RL), flat baselines dqn, ppo, single_modal; "
-        "SOTA-inspired tactgnn, bitouch, tactile_rl",
+        help=", ".join(f"{name} ({ALGOS[name].label})" for name in TRAIN_ALGOS),
     )
-    tr.add_argument("--task", required=True, choices=TASK_NAMES)
+    _env_args(tr)
     tr.add_argument(
         "--steps",
         type=_positive_int,
@@ -414,9 +445,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="go on from DIR/checkpoint.pt (TDHL-RL, HL-RL) or DIR/checkpoint.zip (flat rows)",
     )
     _workers_arg(tr, "parallel rollout processes")
-    tr.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
-    tr.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
-    tr.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
     tr.add_argument("--no-fusion", action="store_true", help="ablation w/o MF (pressure only)")
     tr.add_argument("--no-adaptive", action="store_true", help="ablation w/o AA")
     tr.add_argument(
@@ -432,9 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp = sub.add_parser(
         "reproduce", help="train and evaluate the paper's grid, write tables, figures, report"
     )
-    rp.add_argument(
-        "--preset", required=True, choices=("smoke", "demo", "quick", "ablation", "paper")
-    )
+    rp.add_argument("--preset", required=True, choices=PRESET_NAMES)
     rp.add_argument("--backend", default="local", choices=("local", "ray"))
     rp.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
     _workers_arg(rp, "cells run at once")
@@ -451,7 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     tu = sub.add_parser("tune", help="grid search over an algorithm's hyper-parameters")
     tu.add_argument("--algo", required=True, choices=TRAIN_ALGOS)
-    tu.add_argument("--task", required=True, choices=TASK_NAMES)
+    _task_arg(tu)
     tu.add_argument("--grid", required=True, help="grid YAML (fields → values; see tdhl tune)")
     tu.add_argument("--backend", default="local", choices=("local", "ray"))
     tu.add_argument("--address", default=None, help="Ray cluster address (ray backend)")
@@ -468,12 +494,9 @@ def build_parser() -> argparse.ArgumentParser:
     tu.set_defaults(func=_cmd_tune)
 
     rec = sub.add_parser("record", help="video of one episode with the tactile maps beside it")
-    rec.add_argument("--task", required=True, choices=TASK_NAMES)
+    _env_args(rec)
     rec.add_argument("--algo", default="oracle", help="calibration agent (default: oracle)")
     rec.add_argument("--seed", type=int, default=0)
-    rec.add_argument("--objects", default=None, help="object catalog YAML (default: shipped)")
-    rec.add_argument("--object-set", default=None, help="catalog tag (default: the task's)")
-    rec.add_argument("--disturbance", default="default", choices=("none", "default", "stress"))
     rec.add_argument("--fps", type=int, default=20, help="frames per simulated second")
     rec.add_argument("--out", required=True, help="output .mp4 or .gif")
     rec.add_argument("--json", action="store_true", help="print one JSON object on stdout")

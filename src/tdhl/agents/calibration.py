@@ -25,10 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from tdhl.agents.algos import CALIBRATION_ALGOS
 from tdhl.envs.core import OptionEnv
 from tdhl.tasks.base import Task, TaskError
-
-CALIBRATION_ALGOS = ("oracle", "scripted", "random", "fixed:<option>")
 
 
 def _task_of(env: Any) -> tuple[OptionEnv, Task]:

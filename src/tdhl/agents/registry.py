@@ -1,4 +1,5 @@
-"""One factory for every agent ``tdhl eval`` / ``tdhl record`` can run.
+"""One factory for every agent ``tdhl eval`` / ``tdhl record`` can run, read off the algorithm
+table (:data:`tdhl.agents.algos.ALGOS`: which env, which config, which loader).
 
 A learned agent loads ``checkpoint`` if given, else the policy shipped in the package for the
 env's task (:func:`shipped_policy`): for TDHL-RL ``tdhl/assets/policies/tdhl_<task>.pt`` (trained
@@ -11,44 +12,29 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from tdhl.agents.shipped import FLAT_ALGOS as FLAT_ALGOS
-from tdhl.agents.shipped import LEARNED_ALGOS as LEARNED_ALGOS
+from tdhl.agents.algos import LEARNED_ALGOS, algo_spec, lookup, trainable_spec
 from tdhl.agents.shipped import ROWS, policies_dir, shipped_name
 
 
 def base_config(algo: str) -> Any:
-    """The default config of a trainable algo: ``TDHLConfig()`` for TDHL-RL, ``HLRL_CONFIG``
-    for Traditional HL-RL, the :data:`~tdhl.agents.sb3.FLAT_BASELINES` entry (Table 1) for the
-    flat and SOTA-inspired agents."""
-    if algo == "tdhl":
-        from tdhl.agents.tdhl import TDHLConfig
-
-        return TDHLConfig()
-    if algo == "hlrl":
-        from tdhl.agents.tdhl import HLRL_CONFIG
-
-        return HLRL_CONFIG
-    if algo in FLAT_ALGOS:
-        from tdhl.agents.sb3 import FLAT_BASELINES
-
-        return FLAT_BASELINES[algo]
-    raise ValueError(f"algo {algo!r} is not trainable; known: {', '.join(LEARNED_ALGOS)}")
+    """The default config of a trainable algo (:attr:`~tdhl.agents.algos.AlgoSpec.config`):
+    ``TDHLConfig()`` for TDHL-RL, ``HLRL_CONFIG`` for Traditional HL-RL, the
+    :data:`~tdhl.agents.sb3.FLAT_BASELINES` entry (Table 1) for the flat and SOTA-inspired
+    agents."""
+    return trainable_spec(algo).default_config()
 
 
 def env_for(algo: str, task: str, checkpoint: str | None = None) -> tuple[bool, dict[str, Any]]:
     """(whether ``algo`` acts on the flat env, the env kwargs it needs): the flat baselines'
     modalities; for TDHL-RL / HL-RL the options run as the policy was trained (w/o AA: no
     slip loop), read from ``checkpoint`` or the shipped policy."""
-    if algo in FLAT_ALGOS:
-        from tdhl.agents.sb3 import FLAT_BASELINES, flat_env_kwargs
-
-        return True, flat_env_kwargs(FLAT_BASELINES[algo], {})
-    if algo in ("tdhl", "hlrl"):
-        from tdhl.agents.tdhl import TDHLAgent
-
-        config = TDHLAgent.peek_config(checkpoint or shipped_policy(algo, task))
-        return False, {"slip_loop": config.adaptive}
-    return False, {}
+    spec = lookup(algo)
+    if spec is None or not spec.learned:
+        return False, {}
+    policy = spec.policy
+    return policy.flat_env, policy.env_kwargs(
+        spec, lambda: checkpoint or shipped_policy(algo, task)
+    )
 
 
 def shipped_candidates(algo: str, task: str) -> list[Path]:
@@ -56,8 +42,9 @@ def shipped_candidates(algo: str, task: str) -> list[Path]:
     ``policies/<algo>_<task>.pt`` (the TDHL-RL policies of BENCHMARKS.md), then the ``quick``
     preset's policy of the row that runs ``algo`` with its default config
     (``policies/quick/<row-slug>_<task>.{pt,zip}``, see ``tdhl reproduce --ship-policies``)."""
+    policy = trainable_spec(algo).policy
     root = policies_dir()
-    out = [] if algo in FLAT_ALGOS else [root / f"{algo}_{task}.pt"]
+    out = [root / policy.file(f"{algo}_{task}")] if policy.named_by_algo else []
     out += [
         root / "quick" / shipped_name(row, task)
         for row in ROWS
@@ -74,7 +61,7 @@ def shipped_policy(algo: str, task: str) -> Path:
     for path in candidates:
         if path.is_file():
             return path
-    policy = "policy.zip" if algo in FLAT_ALGOS else "policy.pt"
+    policy = trainable_spec(algo).policy.file("policy")
     looked = " or ".join(str(p) for p in candidates) or "nothing"
     raise FileNotFoundError(
         f"no shipped {algo} policy for task {task!r} (looked for {looked}); train one with "
@@ -86,38 +73,22 @@ def resolve_checkpoint(algo: str, task: str, checkpoint: str | None) -> str | No
     """The policy file a learned ``algo`` will load (``checkpoint``, else the shipped one), read
     once to check it is usable (a CheckpointError naming it if not); None for agents that load
     none (calibration agents without ``checkpoint``)."""
-    if algo not in LEARNED_ALGOS:
+    spec = lookup(algo)
+    if spec is None or not spec.learned:
         return checkpoint
     path = str(checkpoint) if checkpoint is not None else str(shipped_policy(algo, task))
-    if algo in FLAT_ALGOS:
-        from tdhl.agents.sb3 import FlatBaselineAgent
-
-        FlatBaselineAgent.read_meta(path)
-    else:
-        from tdhl.agents.tdhl import TDHLAgent
-
-        TDHLAgent.peek_config(path)
+    spec.policy.check(path)
     return path
 
 
 def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None) -> Any:
     """An agent bound to ``env`` that follows the :class:`~tdhl.agents.base.Agent` protocol."""
-    if algo in ("tdhl", "hlrl"):
-        from tdhl.agents.tdhl import TDHLAgent
-
+    spec = algo_spec(algo)
+    if spec.learned:
         task = getattr(env, "unwrapped", env).task.name
-        return TDHLAgent.load(checkpoint or shipped_policy(algo, task), env)
-    if algo in FLAT_ALGOS:
-        from tdhl.agents.sb3 import FlatBaselineAgent
-
-        task = getattr(env, "unwrapped", env).task.name
-        return FlatBaselineAgent.load(checkpoint or shipped_policy(algo, task), env)
+        return spec.policy.load(checkpoint or shipped_policy(algo, task), env)
     if checkpoint is not None:
         raise ValueError(f"--checkpoint applies to learned agents {LEARNED_ALGOS}, not {algo!r}")
-    from tdhl.agents.calibration import CALIBRATION_ALGOS, make_calibration_agent
+    from tdhl.agents.calibration import make_calibration_agent
 
-    if algo in ("oracle", "scripted", "random") or algo.startswith("fixed:"):
-        return make_calibration_agent(algo, env, seed=seed)
-    raise ValueError(
-        f"unknown algo {algo!r}; known: {', '.join((*LEARNED_ALGOS, *CALIBRATION_ALGOS))}"
-    )
+    return make_calibration_agent(algo, env, seed=seed)

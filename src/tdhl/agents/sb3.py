@@ -44,6 +44,8 @@ from tdhl.agents.checkpoint import (
     safe_unpickle,
     unusable,
 )
+from tdhl.envs.core import agent_meta_of
+from tdhl.tasks.base import TaskCell
 from tdhl.util import atomic_write_bytes, cast_floats
 
 _MOTIONS = np.array(
@@ -58,8 +60,19 @@ _MOTIONS = np.array(
     ],
     dtype=np.float32,
 )
-_GRIPS = np.array([-1.0, (8.0 - 3.0) / 87.0, (25.0 - 3.0) / 87.0], dtype=np.float32)
-"""Flat grip commands: open, 8 N, 25 N (the flat env closes with 3 + grip·87 N)."""
+_GRIP_LEVELS_N = (8.0, 25.0)
+"""The discrete closing forces, light and firm (N)."""
+
+
+def _grip_command(force_n: float) -> float:
+    """The flat action's grip entry that closes with ``force_n`` (the inverse of the map in
+    :meth:`~tdhl.tasks.base.TaskCell.flat_command` over ``TaskCell.FLAT_GRIP_RANGE_N``)."""
+    lo_n, hi_n = TaskCell.FLAT_GRIP_RANGE_N
+    return (force_n - lo_n) / (hi_n - lo_n)
+
+
+_GRIPS = np.array([-1.0, *(_grip_command(f) for f in _GRIP_LEVELS_N)], dtype=np.float32)
+"""Flat grip commands: open (any grip ≤ 0), then each of :data:`_GRIP_LEVELS_N`."""
 COMPACT_ENTRY = "policy_half.pt"
 """The entry of a compact (shipped) flat checkpoint holding the float16 policy weights."""
 FLAT_KIND = "tdhl flat-baseline checkpoint"
@@ -93,7 +106,7 @@ class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
         if not 0 <= a < self.n_actions:
             raise ValueError(f"discrete flat action must be in 0..{self.n_actions - 1}, got {a}")
         k, g = divmod(a, len(_GRIPS))
-        out = np.zeros(5, dtype=np.float32)
+        out = np.zeros(TaskCell.FLAT_ACTION_DIM, dtype=np.float32)
         out[:3] = _MOTIONS[k]
         out[4] = _GRIPS[g]
         return out
@@ -136,7 +149,8 @@ class FlatBaselineConfig:
     network over the taxel grids) or ``pressure_cnn`` (CNN over the pressure maps); the last two
     need ``raw_pressure``."""
     raw_pressure: bool = False
-    """add the raw 2×32×32 pressure maps to the observation (key ``pressure``)."""
+    """add the raw pressure maps (:data:`~tdhl.sensors.grid.PRESSURE_SHAPE`, flattened) to the
+    observation (key ``pressure``)."""
     domain_randomization: bool = False
     """train under :class:`~tdhl.agents.sota.TactileDomainRandomization`."""
     haptic_guidance: bool = False
@@ -338,7 +352,7 @@ class FlatBaselineAgent:
         a = np.asarray(action).reshape(-1)
         if self.config.learner == "dqn":
             k, g = divmod(int(a[0]), len(_GRIPS))
-            out = np.zeros(5, dtype=np.float32)
+            out = np.zeros(TaskCell.FLAT_ACTION_DIM, dtype=np.float32)
             out[:3] = _MOTIONS[k]
             out[4] = _GRIPS[g]
             return out, state
@@ -352,8 +366,10 @@ class FlatBaselineAgent:
         self.model.save(model_buf, exclude=["exploration_schedule"])
         import pickle
 
-        base = getattr(self.env, "unwrapped", self.env)
-        task = getattr(getattr(base, "task", None), "name", None)
+        try:
+            task: str | None = agent_meta_of(self.env).task
+        except TypeError:  # an env that does not describe itself: no task recorded
+            task = None
         stats = pickle.dumps(
             {
                 "obs_rms": self.vec.obs_rms,

@@ -1,5 +1,5 @@
-"""What the package ships policies for: the algorithm names, the paper's rows, and the file
-names and folder of the shipped policies.
+"""What the package ships policies for: the paper's rows, and the file names and folder of the
+shipped policies (the algorithms themselves are :data:`tdhl.agents.algos.ALGOS`).
 
 :mod:`tdhl.agents.registry` finds a shipped policy with these; the reproduction grid
 (:mod:`tdhl.experiments.reproduce`, which re-exports them) runs the rows and ships their
@@ -14,8 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-FLAT_ALGOS = ("dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl")
-LEARNED_ALGOS = ("tdhl", "hlrl", *FLAT_ALGOS)
+from tdhl.agents.algos import algo_spec
 
 
 @dataclass(frozen=True)
@@ -24,7 +23,7 @@ class Row:
 
     name: str
     algo: str
-    """``tdhl`` | ``hlrl`` | ``dqn`` | ``ppo`` | ``single_modal`` | ``scripted`` | ``oracle``."""
+    """A name of :data:`~tdhl.agents.algos.ALGOS`."""
     overrides: tuple[tuple[str, Any], ...] = ()
     """agent config overrides (the ablation switches)."""
     group: str = "main"
@@ -33,7 +32,9 @@ class Row:
 
     @property
     def trained(self) -> bool:
-        return self.algo not in ("scripted", "oracle")
+        """Whether the row trains a policy (a learned algo) rather than running a calibration
+        agent."""
+        return algo_spec(self.algo).learned
 
 
 ROWS: tuple[Row, ...] = (
@@ -61,8 +62,8 @@ def row_slug(name: str) -> str:
 
 
 def shipped_name(row: Row, task: str) -> str:
-    """File name of ``row``'s shipped policy for ``task``."""
-    return f"{row_slug(row.name)}_{task}.{'zip' if row.algo in FLAT_ALGOS else 'pt'}"
+    """File name of (trained) ``row``'s shipped policy for ``task``."""
+    return algo_spec(row.algo).policy.file(f"{row_slug(row.name)}_{task}")
 
 
 def policies_dir() -> Path:

@@ -36,7 +36,10 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-PAD_GRID = 32
+from tdhl.envs.core import agent_meta_of
+from tdhl.sensors.grid import GRIPPER_PADS, PRESSURE_SHAPE, TAXELS_PER_SIDE
+
+PAD_GRID = TAXELS_PER_SIDE
 """taxels per side of one pad's pressure array."""
 NODE_GRID = 8
 """TactGNN-inspired: graph nodes per side after average pooling (4×4 taxels per node)."""
@@ -85,7 +88,7 @@ def _make_extractors() -> tuple[type, type]:
             keys = _vector_keys(observation_space)
             rest = _vector_dim(observation_space, keys)
             coarse = 2 * hidden
-            super().__init__(observation_space, features_dim=2 * 2 * coarse + rest)
+            super().__init__(observation_space, features_dim=GRIPPER_PADS * 2 * coarse + rest)
             self.keys = keys
             self.register_buffer("a_fine", torch.from_numpy(grid_adjacency(NODE_GRID)))
             self.register_buffer("a_coarse", torch.from_numpy(grid_adjacency(NODE_GRID // 2)))
@@ -95,16 +98,16 @@ def _make_extractors() -> tuple[type, type]:
             self.g3 = nn.Linear(hidden, coarse)
 
         def forward(self, obs: dict[str, Any]) -> Any:
-            p = obs["pressure"].reshape(-1, 2, PAD_GRID, PAD_GRID)
+            p = obs["pressure"].reshape(-1, *PRESSURE_SHAPE)
             pool = PAD_GRID // NODE_GRID
             nodes = nn.functional.avg_pool2d(p, pool).flatten(2)  # (B, 2, 64)
             b = nodes.shape[0]
-            xy = self.coords.expand(b, 2, -1, -1)
+            xy = self.coords.expand(b, GRIPPER_PADS, -1, -1)
             h = torch.cat([nodes.unsqueeze(-1), xy], dim=-1)  # (B, 2, 64, 3)
             h = torch.relu(self.a_fine @ self.g1(h))
             h = torch.relu(self.a_fine @ self.g2(h))
             side = NODE_GRID
-            grid = h.reshape(b * 2, side, side, -1).permute(0, 3, 1, 2)
+            grid = h.reshape(b * GRIPPER_PADS, side, side, -1).permute(0, 3, 1, 2)
             coarse = nn.functional.avg_pool2d(grid, 2).flatten(2).transpose(1, 2)  # (2B, 16, H)
             coarse = torch.relu(self.a_coarse @ self.g3(coarse))
             read = torch.cat([coarse.mean(dim=1), coarse.amax(dim=1)], dim=-1).reshape(b, -1)
@@ -120,7 +123,7 @@ def _make_extractors() -> tuple[type, type]:
             super().__init__(observation_space, features_dim=out_dim + rest)
             self.keys = keys
             self.cnn = nn.Sequential(
-                nn.Conv2d(2, 8, 5, stride=2, padding=2),
+                nn.Conv2d(GRIPPER_PADS, 8, 5, stride=2, padding=2),
                 nn.ReLU(),
                 nn.Conv2d(8, 16, 3, stride=2, padding=1),
                 nn.ReLU(),
@@ -131,7 +134,7 @@ def _make_extractors() -> tuple[type, type]:
             )
 
         def forward(self, obs: dict[str, Any]) -> Any:
-            maps = obs["pressure"].reshape(-1, 2, PAD_GRID, PAD_GRID)
+            maps = obs["pressure"].reshape(-1, *PRESSURE_SHAPE)
             return torch.cat([self.cnn(maps), *(obs[k].flatten(1) for k in self.keys)], dim=1)
 
     return TaxelGraphExtractor, PressureCNNExtractor
@@ -159,10 +162,6 @@ def features_extractor(name: str) -> type | None:
     return _EXTRACTORS[name]
 
 
-def _task_of(env: gym.Env[Any, Any]) -> Any:
-    return env.unwrapped.task  # type: ignore[attr-defined]
-
-
 class TactileDomainRandomization(gym.Wrapper[Any, Any, Any, Any]):
     """Bi-Touch-inspired domain randomisation, drawn afresh at every reset (training only):
 
@@ -185,15 +184,10 @@ class TactileDomainRandomization(gym.Wrapper[Any, Any, Any, Any]):
         self.friction_scale = 1.0
         self.sensor_gain = 1.0
         self.action_gain = 1.0
+        self._pressure_slice = agent_meta_of(env).feature_slices.get("pressure")
 
     def _set_friction(self, scale: float) -> None:
-        from tdhl.sim.robot import PAD_FRICTION
-
-        cell = _task_of(self.env).cell
-        for link in cell.robot.pad_links:
-            cell.world.client.changeDynamics(
-                cell.robot.id, link, lateralFriction=PAD_FRICTION * scale
-            )
+        self.env.unwrapped.scale_pad_friction(scale)  # type: ignore[attr-defined]
         self.friction_scale = scale
 
     def restore(self) -> None:
@@ -201,7 +195,7 @@ class TactileDomainRandomization(gym.Wrapper[Any, Any, Any, Any]):
 
     def _obs(self, obs: dict[str, Any]) -> dict[str, Any]:
         out = {}
-        pressure_slice = _task_of(self.env).cell.feature_slices.get("pressure")
+        pressure_slice = self._pressure_slice
         for key, value in obs.items():
             v = np.asarray(value, dtype=np.float32).copy()
             if key == "pressure":
@@ -245,19 +239,23 @@ class HapticGuidance(gym.Wrapper[Any, Any, Any, Any]):
     CONTACT_N = 0.5
     BAND_N = (2.0, 20.0)
 
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self._tau_n = agent_meta_of(env).slip_threshold_n  # eq. 7's τ
+
     def guidance(self) -> float:
-        frame = _task_of(self.env).cell.frame
+        frame = self.env.unwrapped.tactile_reading()  # type: ignore[attr-defined]
         if frame is None:
             return 0.0
-        pad_n = np.asarray(frame.pressure, dtype=np.float64).reshape(2, -1).sum(axis=1)
+        pressure = np.asarray(frame.pressure, dtype=np.float64)
+        pad_n = pressure.reshape(len(pressure), -1).sum(axis=1)  # per pad
         bonus = 0.0
         if np.all(pad_n > self.CONTACT_N):
             bonus += self.W_CONTACT
         if np.all((pad_n >= self.BAND_N[0]) & (pad_n <= self.BAND_N[1])):
             bonus += self.W_BAND
         slip = float(frame.slip) if np.isfinite(frame.slip) else 0.0
-        tau_n = float(_task_of(self.env).cell.slip_loop.config.threshold_n)  # eq. 7's τ
-        return bonus - self.W_SLIP * max(slip - tau_n, 0.0)
+        return bonus - self.W_SLIP * max(slip - self._tau_n, 0.0)
 
     def step(self, action: Any) -> Any:
         obs, reward, terminated, truncated, info = self.env.step(action)

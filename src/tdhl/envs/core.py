@@ -1,7 +1,8 @@
 """Gymnasium environments over the tasks: option-level (one step = one option) and flat (one step
 = one 100 Hz control tick). They are thin wiring: the task owns sampling, options, termination,
 success, reward terms and metrics; the env checks actions, weighs the reward (eq. 6) and builds
-the observation ``Dict`` of docs/design.md §4.4.
+the observation ``Dict`` of docs/design.md §4.4, and tells an agent what it may know beyond the
+spaces (:class:`AgentMeta`, ``env.unwrapped.agent_meta()``) so no agent reaches into the task.
 
 ``info`` of every step carries ``low_level_steps`` (control ticks the step consumed, so every
 algorithm is compared on the same clock), ``action_mask`` (admissible options, option-level),
@@ -19,6 +20,8 @@ pickled or copied (it holds a PyBullet client): build one in each process.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,17 +29,76 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from tdhl.features.modalities import FeatureConfig, feature_index
+from tdhl.sim.robot import PAD_FRICTION
 from tdhl.tasks.base import PROPRIO_DIM, Task, TaskCell, TaskError, TaskSettings
 from tdhl.tasks.registry import make_task
-from tdhl.tasks.reward import multi_level_reward
+from tdhl.tasks.reward import RewardWeights, multi_level_reward
 
 ObsDict = dict[str, NDArray[np.float32]]
 OBS_BOUND = 1e6
 
 
+@dataclass(frozen=True)
+class TactileReading:
+    """What the tactile suite measured on one control tick, as a wrapper may use it (the
+    :class:`~tdhl.sensors.frame.TactileFrame` minus its ground truth and raw channels)."""
+
+    pressure: NDArray[np.float64]
+    """both pads' calibrated taxel maps, N per taxel (noise can put an unloaded taxel below 0)."""
+    slip: float
+    """the suite's slip degree δ (N; not finite until it can be estimated)."""
+
+
 def _box(n: int) -> spaces.Box:
     # Finite bounds (values are clipped to them): SB3 and the Gymnasium checker prefer them.
     return spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
+
+
+@dataclass(frozen=True)
+class AgentMeta:
+    """What an agent may know of an env beyond its spaces and observations, to build itself.
+
+    Everything here is declared by the env's settings and task (layouts, names, weights), none of
+    it privileged: an agent that reads only this, the spaces and the observations sees what a
+    robot with these sensors would. Every tdhl env returns a fresh one from
+    ``env.unwrapped.agent_meta()``; :func:`agent_meta_of` finds it through wrappers.
+    """
+
+    task: str
+    """task id as the CLI spells it (``grasp_place``, ...)."""
+    option_names: tuple[str, ...]
+    """the task's options in index order (an option-level env's actions)."""
+    phases: tuple[str, ...]
+    """the task's phases, in the order of the phase one-hot at the end of ``obs["proprio"]``."""
+    estimate_dim: int
+    """length of ``obs["estimate"]``."""
+    feature_slices: Mapping[str, slice]
+    """where each tactile modality lies in ``obs["tactile"]`` (an empty slice where disabled)."""
+    feature_config: FeatureConfig | None
+    """the layout the features were extracted with (None where the env does not say: then no
+    feature can be found by name)."""
+    reward_weights: RewardWeights
+    """the task's eq. 6 weights ω_H, ω_L, ω_S, λ, τ."""
+    slip_threshold_n: float
+    """τ of the options' slip loop (eq. 7), N."""
+
+    @property
+    def feature_dims(self) -> dict[str, int]:
+        """Length of each modality's block of ``obs["tactile"]`` (0 where disabled)."""
+        return {m: s.stop - s.start for m, s in self.feature_slices.items()}
+
+    @property
+    def tactile_dim(self) -> int:
+        """Length of ``obs["tactile"]``."""
+        return sum(self.feature_dims.values())
+
+    def feature_index(self, name: str) -> int | None:
+        """Where the feature ``name`` (e.g. ``"slip.mean"``) sits in ``obs["tactile"]``; None
+        when its modality is disabled or the layout is not declared."""
+        if self.feature_config is None:
+            return None
+        return feature_index(self.feature_slices, name, self.feature_config)
 
 
 class _TdhlEnv(gym.Env[ObsDict, Any]):
@@ -110,6 +172,37 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         """Where each tactile modality lies in ``obs["tactile"]``."""
         return dict(self.task.cell.feature_slices)
 
+    def agent_meta(self) -> AgentMeta:
+        """What an agent needs to build itself for this env (see :class:`AgentMeta`)."""
+        cell = self.task.cell
+        return AgentMeta(
+            task=str(self.task.name),
+            option_names=tuple(self.task.option_names),
+            phases=tuple(self.task.phases),
+            estimate_dim=int(self.task.estimate_dim),
+            feature_slices=dict(cell.feature_slices),
+            feature_config=cell.features.config,
+            reward_weights=self.task.reward_weights,
+            slip_threshold_n=float(cell.slip_loop.config.threshold_n),
+        )
+
+    def tactile_reading(self) -> TactileReading | None:
+        """The measured pressure maps and slip degree of the latest control tick (None before
+        the first), for a reward-shaping wrapper: sensor data, without the frame's ground
+        truth."""
+        frame = self.task.cell.frame
+        return None if frame is None else TactileReading(frame.pressure, frame.slip)
+
+    def scale_pad_friction(self, scale: float) -> None:
+        """Set both pads' lateral friction to ``scale`` × the nominal one (domain randomisation
+        during training; 1 restores it). Bullet multiplies the two bodies' coefficients, so this
+        scales the friction every grasped object sees."""
+        cell = self.task.cell
+        for link in cell.robot.pad_links:
+            cell.world.client.changeDynamics(
+                cell.robot.id, link, lateralFriction=PAD_FRICTION * scale
+            )
+
     def _obs(self) -> ObsDict:
         raw = self.task.observation(touch_memory=self.touch_memory)
         out = {k: v.clip(-OBS_BOUND, OBS_BOUND) for k, v in raw.items()}
@@ -138,10 +231,30 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         )
 
     def _reset_task(self, seed: int | None, options: dict[str, Any] | None) -> ObsDict:
+        """Reset the task from ``seed``; ``options={"object": name}`` puts that object of the
+        env's set in the episode instead of drawing one (everything else is drawn from the
+        seed as usual), so a grid can run every object of a set."""
         self._check_open("reset")
+        spec = None
+        if options:
+            unknown = sorted(set(options) - {"object"})
+            if unknown:
+                raise TaskError(f"reset options {unknown} are not known; known: object")
+            name = options.get("object")
+            if name is not None:
+                specs = self.task.cell.specs
+                spec = next((s for s in specs if s.name == name), None)
+                if spec is None:
+                    raise TaskError(
+                        f"reset option object={name!r} is not in the env's object set "
+                        f"{self.task.cell.object_set!r}; known: {', '.join(s.name for s in specs)}"
+                    )
         super().reset(seed=seed)
         episode_seed = int(self.np_random.integers(2**31 - 1))
-        self.task.reset(episode_seed)
+        if spec is None:
+            self.task.reset(episode_seed)
+        else:
+            self.task.reset(episode_seed, spec=spec)  # type: ignore[call-arg]
         self._needs_reset = False
         return self._obs()
 
@@ -268,6 +381,42 @@ class FlatEnv(_TdhlEnv):
         self._end_info(info)
         self._needs_reset = terminated or truncated
         return self._obs(), float(terms.total), terminated, truncated, info
+
+
+def agent_meta_of(env: Any) -> AgentMeta:
+    """The :class:`AgentMeta` of ``env`` or of the env inside its wrappers.
+
+    An env that does not declare ``agent_meta()`` but has the older duck-typed surface
+    (``feature_slices``, ``option_names``, ``task.name``, ``task.reward_weights``: the tests'
+    fake option env) is described from those, with no feature layout (so no feature is found
+    by name) and τ taken from its reward weights. Anything else is a :class:`TypeError`.
+    """
+    base = getattr(env, "unwrapped", env)
+    declared = getattr(base, "agent_meta", None)
+    if callable(declared):
+        meta = declared()
+        if not isinstance(meta, AgentMeta):
+            raise TypeError(f"{type(base).__name__}.agent_meta() returned {type(meta).__name__}")
+        return meta
+    try:
+        task, slices, names = base.task, base.feature_slices, base.option_names
+        weights: RewardWeights = task.reward_weights
+        estimate = env.observation_space["estimate"].shape[0]
+        return AgentMeta(
+            task=str(task.name),
+            option_names=tuple(names),
+            phases=(),
+            estimate_dim=int(estimate),
+            feature_slices=dict(slices),
+            feature_config=None,
+            reward_weights=weights,
+            slip_threshold_n=float(weights.slip_threshold_n),
+        )
+    except (AttributeError, KeyError, TypeError):
+        raise TypeError(
+            f"{type(base).__name__} does not describe itself to an agent: it has no "
+            "agent_meta() (a tdhl env has one)"
+        ) from None
 
 
 def _option_index(action: Any, n: int) -> int:

@@ -1,18 +1,19 @@
-"""Registration of the ``tdhl/...-v0`` ids (docs/design.md §4.4)."""
+"""Registration of the ``tdhl/...-v0`` ids (docs/design.md §4.4), from the task table
+(:data:`tdhl.tasks.registry.TASKS`)."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import gymnasium as gym
 
-TASK_ENV_NAMES = {
-    "grasp_place": "GraspPlace",
-    "slippery_vibration": "SlipperyVibration",
-    "peg_in_hole": "PegInHole",
-}
+from tdhl.tasks.registry import TASKS
 
-ENV_IDS: tuple[str, ...] = tuple(
-    f"tdhl/{name}{suffix}-v0" for name in TASK_ENV_NAMES.values() for suffix in ("", "Flat")
-)
+TASK_ENV_NAMES: Mapping[str, str] = {name: t.env_name for name, t in TASKS.items()}
+"""Task name → the CamelCase stem of its env ids."""
+
+ENV_IDS: tuple[str, ...] = tuple(env_id for t in TASKS.values() for env_id in t.env_ids)
+"""Every id, per task the option-level one, then the flat one."""
 
 # Generous caps so a stuck agent still ends: 30 s of options can be at most 3000 ticks.
 MAX_OPTION_STEPS = 200
@@ -21,14 +22,14 @@ MAX_FLAT_STEPS = 3200
 
 def register_envs() -> None:
     """Register every id once (idempotent)."""
-    for task, name in TASK_ENV_NAMES.items():
+    for task in TASKS.values():
         for flat in (False, True):
-            env_id = f"tdhl/{name}{'Flat' if flat else ''}-v0"
+            env_id = task.env_id(flat)
             if env_id in gym.registry:
                 continue
             gym.register(
                 id=env_id,
                 entry_point=f"tdhl.envs.core:{'FlatEnv' if flat else 'OptionEnv'}",
-                kwargs={"task": task},
+                kwargs={"task": task.name},
                 max_episode_steps=MAX_FLAT_STEPS if flat else MAX_OPTION_STEPS,
             )

@@ -22,6 +22,7 @@ import numpy as np
 
 from tdhl.experiments.progress import Progress, drain, init_worker, local_sink, report
 from tdhl.limits import TIMEOUT_S, WIND_M_S, check_snr_db, check_speed_range
+from tdhl.tasks.registry import task_entry
 from tdhl.util import Interrupted, cap_threads, interrupt_signum, spawning_workers
 
 SEED_STRIDE = 1_000_003
@@ -32,9 +33,9 @@ class EvalConfig:
     """What to evaluate."""
 
     algo: str
-    """``tdhl`` | ``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>``."""
+    """A name of :data:`~tdhl.agents.algos.ALGOS` (``fixed:NAME`` for ``fixed:<option>``)."""
     task: str
-    """``grasp_place`` | ``slippery_vibration`` | ``peg_in_hole``."""
+    """A name of :data:`~tdhl.tasks.registry.TASKS`."""
     trials: int = 100
     """Number of episodes."""
     seed: int = 0
@@ -65,6 +66,7 @@ class EvalConfig:
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
             raise ValueError(f"EvalConfig.trials must be an integer >= 1, got {self.trials!r}")
+        task_entry(self.task)  # an unknown task fails here, naming the known ones
         # The physical ranges of tdhl.limits, checked here so a bad value fails before any
         # worker starts (TaskSettings checks them again, with the level's context, in each).
         check_snr_db("EvalConfig.noise_snr_db", self.noise_snr_db, auto=True)
@@ -80,14 +82,12 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
 
     import tdhl  # noqa: F401  (registers the env ids in this process)
     from tdhl.agents.registry import env_for, make_agent
-    from tdhl.envs.registration import TASK_ENV_NAMES
 
-    if config.task not in TASK_ENV_NAMES:
-        raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    task = task_entry(config.task)
     flat, extra = env_for(config.algo, config.task, config.checkpoint)
     extra["slip_loop"] = extra.get("slip_loop", True) and config.adaptive
     env = gym.make(
-        f"tdhl/{TASK_ENV_NAMES[config.task]}{'Flat' if flat else ''}-v0",
+        task.env_id(flat),
         **extra,
         object_set=config.object_set,
         objects=config.objects,

@@ -137,15 +137,14 @@ def record_episode(
 
     import tdhl  # noqa: F401  (registers the env ids)
     from tdhl.agents.registry import env_for, make_agent
-    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.tasks.registry import task_entry
 
-    if task not in TASK_ENV_NAMES:
-        raise ValueError(f"unknown task {task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    entry = task_entry(task)  # a ValueError naming the known tasks
     if not 1 <= fps <= 100:
         raise ValueError(f"fps must be within 1..100, got {fps}")
     flat, extra = env_for(algo, task)
     env = gym.make(
-        f"tdhl/{TASK_ENV_NAMES[task]}{'Flat' if flat else ''}-v0",
+        entry.env_id(flat),
         **extra,
         disturbance=disturbance,
         object_set=object_set,

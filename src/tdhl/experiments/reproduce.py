@@ -40,8 +40,8 @@ from typing import Any
 
 import yaml
 
+from tdhl.agents.algos import algo_spec
 from tdhl.agents.registry import base_config
-from tdhl.agents.shipped import FLAT_ALGOS as FLAT_ALGOS
 from tdhl.agents.shipped import ROWS as ROWS
 from tdhl.agents.shipped import Row as Row
 from tdhl.agents.shipped import policies_dir as policies_dir
@@ -49,6 +49,7 @@ from tdhl.agents.shipped import row_slug as row_slug
 from tdhl.agents.shipped import shipped_name as shipped_name
 from tdhl.experiments import progress as prog
 from tdhl.provenance import code_version, file_digest
+from tdhl.tasks.registry import TASK_NAMES
 from tdhl.util import (
     Interrupted,
     atomic_write_json,
@@ -141,7 +142,7 @@ PRESETS: dict[str, Preset] = {
     ),
     "quick": Preset(
         "quick",
-        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        tasks=TASK_NAMES,
         seeds=(0,),
         option_steps=QUICK_STEPS,
         flat_steps=QUICK_STEPS,
@@ -174,7 +175,7 @@ PRESETS: dict[str, Preset] = {
     ),
     "demo": Preset(
         "demo",
-        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        tasks=TASK_NAMES,
         seeds=(0,),
         option_steps=0,
         flat_steps=0,
@@ -191,7 +192,7 @@ PRESETS: dict[str, Preset] = {
     ),
     "paper": Preset(
         "paper",
-        tasks=("grasp_place", "slippery_vibration", "peg_in_hole"),
+        tasks=TASK_NAMES,
         seeds=(0, 1, 2),
         option_steps=2_000_000,
         flat_steps=2_000_000,
@@ -319,10 +320,10 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                 if row.trained and preset.shipped is not None:
                     checkpoint = f"{preset.shipped}/{shipped_name(row, task)}"
                 elif row.trained:
-                    flat = row.algo in FLAT_ALGOS
+                    spec = algo_spec(row.algo)
+                    flat = spec.flat
                     extra = preset.flat_overrides if flat else preset.option_overrides
-                    if row.algo == "hlrl":  # Traditional HL-RL has no feature-weight phase
-                        extra = tuple(kv for kv in extra if kv[0] != "feature_episodes")
+                    extra = tuple(kv for kv in extra if kv[0] not in spec.fixed_fields)
                     extra = tuple({**tuned.get(row.algo, {}), **dict(extra)}.items())
                     cell = TrainCell(
                         row.name,
@@ -403,7 +404,7 @@ def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
         result: dict[str, Any] = json.loads(done.read_text())
         return result
     run = folder / "run"
-    ckpt = run / ("checkpoint.zip" if cell.algo in FLAT_ALGOS else "checkpoint.pt")
+    ckpt = run / algo_spec(cell.algo).policy.file("checkpoint")
     summary = train(
         TrainConfig(
             algo=cell.algo,
@@ -432,7 +433,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         return result
     checkpoint = None
     if cell.train_key is not None:
-        name = "policy.zip" if cell.algo in FLAT_ALGOS else "policy.pt"
+        name = algo_spec(cell.algo).policy.file("policy")
         checkpoint = str(Path(root) / "cells" / cell.train_key / "run" / name)
     elif cell.checkpoint is not None:
         path = policies_dir() / cell.checkpoint
@@ -478,7 +479,7 @@ def _expected_cost(cell: Any) -> float:
     """A rough relative cost of a cell for scheduling: training ticks, or evaluation episodes —
     a flat agent's ×3 (its failures run to the time limit, at a slower tick)."""
     work = float(cell.steps if isinstance(cell, TrainCell) else cell.trials)
-    return work * (3.0 if cell.algo in FLAT_ALGOS else 1.0)
+    return work * (3.0 if algo_spec(cell.algo).flat else 1.0)
 
 
 def _label(cell: Any) -> str:
@@ -741,24 +742,18 @@ def ship_policies(preset: Preset, out: str, dest: str, rows: Sequence[Row] = ROW
     """Copy every trained policy of a finished run of ``preset`` in ``out`` to ``dest`` in the
     small shipping form (float16 weights, no training state) as ``<row>_<task>.{pt,zip}``, with
     its training curve (``.curve.csv``) and a ``MANIFEST.json`` saying where each came from."""
-    from tdhl.agents.sb3 import compact_flat_policy
-    from tdhl.agents.tdhl import TDHLAgent
-
     root, target = Path(out), Path(dest)
     by_name = {r.name: r for r in rows}
     written: list[Path] = []
     manifest = []
     for cell in plan(preset, rows).train:
         run = root / "cells" / cell.key / "run"
-        flat = cell.algo in FLAT_ALGOS
-        src = run / ("policy.zip" if flat else "policy.pt")
+        policy = algo_spec(cell.algo).policy
+        src = run / policy.file("policy")
         if not (root / "cells" / cell.key / "result.json").is_file() or not src.is_file():
             raise FileNotFoundError(f"{src}: the run of cell {cell.key} is not finished")
         name = shipped_name(by_name[cell.row], cell.task)
-        if flat:
-            written.append(compact_flat_policy(src, target / name))
-        else:
-            written.append(TDHLAgent.compact(src, target / name))
+        written.append(policy.compact(src, target / name))
         curve = target / Path(name).with_suffix(".curve.csv").name
         tmp = curve.with_name(f".{curve.name}.tmp")
         shutil.copyfile(run / "curve.csv", tmp)

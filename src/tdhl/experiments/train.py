@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tdhl.agents.registry import LEARNED_ALGOS as TRAINABLE_ALGOS
+from tdhl.agents.algos import FLAT, HIERARCHICAL, LEARNED_ALGOS, trainable_spec
 from tdhl.experiments.progress import report as report_progress
 from tdhl.util import (
     Interrupted,
@@ -98,9 +98,9 @@ class TrainConfig:
     """episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
 
     def __post_init__(self) -> None:
-        if self.algo not in TRAINABLE_ALGOS:
+        if self.algo not in LEARNED_ALGOS:
             raise ValueError(
-                f"TrainConfig.algo {self.algo!r} is not trainable; known: {TRAINABLE_ALGOS}"
+                f"TrainConfig.algo {self.algo!r} is not trainable; known: {LEARNED_ALGOS}"
             )
         if isinstance(self.steps, bool) or not isinstance(self.steps, int) or self.steps < 1:
             raise ValueError(f"TrainConfig.steps must be an integer >= 1, got {self.steps!r}")
@@ -143,9 +143,8 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training run; returns the summary written to ``run.json``."""
-    if config.algo not in ("tdhl", "hlrl"):
-        return _train_flat(config)
-    return _train_tdhl(config)
+    trainer = {HIERARCHICAL: _train_tdhl, FLAT: _train_flat}[trainable_spec(config.algo).kind]
+    return trainer(config)
 
 
 def clean_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
@@ -243,20 +242,19 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401
-    from tdhl.agents.registry import base_config
     from tdhl.agents.tdhl import TDHLAgent, TDHLConfig
-    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.tasks.registry import task_entry
     from tdhl.util import cap_threads
 
     cap_threads(1)
-    if config.task not in TASK_ENV_NAMES:
-        raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    env_id = task_entry(config.task).env_id(flat=False)
+    spec = trainable_spec(config.algo)
     out = Path(config.out)
-    ckpt = out / "checkpoint.pt"
+    ckpt = out / spec.policy.file("checkpoint")
+    policy_path = out / spec.policy.file("policy")
     _check_out(config, ckpt)
-    base = base_config(config.algo)
+    base = spec.default_config()
     agent_config = TDHLConfig.from_dict({**base.to_dict(), **config.agent})
-    env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}-v0"
     env = gym.make(env_id, **env_kwargs(config, agent_config.adaptive))
     try:
         if config.resume:
@@ -275,7 +273,7 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
             with _disk_full_is_clear(config, ckpt):
                 a.save(ckpt)
                 saved = asdict(a.progress)
-                a.save(out / "policy.pt", with_training=False)
+                a.save(policy_path, with_training=False)
                 atomic_write_text(out / "curve.csv", _csv(a.curve))
                 atomic_write_text(out / "updates.csv", _csv(a.update_log))
 
@@ -318,7 +316,7 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
                 agent_config=agent.config.to_dict(),
                 progress=saved,
                 checkpoint=str(ckpt),
-                policy=str(out / "policy.pt"),
+                policy=str(policy_path),
             )
             raise Interrupted(kept, interrupt_signum(exc)) from None
         finally:
@@ -336,7 +334,7 @@ def _train_tdhl(config: TrainConfig) -> dict[str, Any]:
             "recent_success_rate": sum(recent) / len(recent) if recent else None,
             "last_update": agent.update_log[-1] if agent.update_log else None,
             "checkpoint": str(ckpt),
-            "policy": str(out / "policy.pt"),
+            "policy": str(policy_path),
         }
         with _disk_full_is_clear(config, ckpt):
             atomic_write_json(out / "run.json", summary)
@@ -428,25 +426,25 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
     from stable_baselines3.common.callbacks import BaseCallback
 
     import tdhl  # noqa: F401
-    from tdhl.agents.sb3 import FLAT_BASELINES, FlatBaselineAgent, flat_env_kwargs
-    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.agents.sb3 import FlatBaselineAgent, flat_env_kwargs
+    from tdhl.tasks.registry import task_entry
     from tdhl.util import cap_threads
 
     cap_threads(1)
-    if config.task not in TASK_ENV_NAMES:
-        raise ValueError(f"unknown task {config.task!r}; known: {', '.join(TASK_ENV_NAMES)}")
+    env_id = task_entry(config.task).env_id(flat=True)
+    spec = trainable_spec(config.algo)
     overrides = dict(config.agent)
     for key in ("net_arch", "modalities"):
         if overrides.get(key) is not None:
             overrides[key] = tuple(overrides[key])
     try:
-        agent_config = replace(FLAT_BASELINES[config.algo], **overrides)
+        agent_config = replace(spec.default_config(), **overrides)
     except TypeError as exc:
         raise ValueError(f"bad --set for {config.algo}: {exc}") from None
     out = Path(config.out)
-    ckpt = out / "checkpoint.zip"
+    ckpt = out / spec.policy.file("checkpoint")
+    policy_path = out / spec.policy.file("policy")
     _check_out(config, ckpt)
-    env_id = f"tdhl/{TASK_ENV_NAMES[config.task]}Flat-v0"
     kwargs = flat_env_kwargs(agent_config, env_kwargs(config, adaptive=True))
     env = gym.make(env_id, **kwargs)
     try:
@@ -474,7 +472,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
             with _disk_full_is_clear(config, ckpt):
                 agent.save(ckpt)
                 saved.update(ticks=int(agent.model.num_timesteps), episodes=len(curve))
-                agent.save(out / "policy.zip")
+                agent.save(policy_path)
                 atomic_write_text(out / "curve.csv", _csv(curve))
             saved["at"] = time.perf_counter()
             if writer is not None:
@@ -486,7 +484,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
                 "env_kwargs": kwargs,
                 "agent_config": asdict(agent.config),
                 "checkpoint": str(ckpt),
-                "policy": str(out / "policy.zip"),
+                "policy": str(policy_path),
             }
 
         if not config.resume:  # a checkpoint from the start: an interrupt never leaves none

@@ -44,7 +44,8 @@ def time_features_2d(a: Any, dt_s: float, out: Any) -> None:
 
 @njit(cache=True)
 def contact_moments(flat: Any, threshold: float, xs: Any, ys: Any, out: Any) -> None:
-    """Per map (M, 1024, row-major with row ↔ y): Σw, Σwx, Σwy, Σwx², Σwy², Σwxy, n_on, peak."""
+    """Per map (M, n², row-major with row ↔ y; n taxels per side): Σw, Σwx, Σwy, Σwx², Σwy²,
+    Σwxy, n_on, peak."""
     m, n = flat.shape
     nx = xs.size
     for k in range(m):

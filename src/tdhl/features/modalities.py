@@ -86,7 +86,7 @@ from tdhl.features.signal import (
     time_features,
 )
 from tdhl.sensors.frame import TactileFrame
-from tdhl.sensors.grid import TAXEL_AREA_M2, TAXELS_PER_SIDE, taxel_coords_1d
+from tdhl.sensors.grid import GRIPPER_PADS, TAXEL_AREA_M2, TAXELS_PER_SIDE, taxel_coords_1d
 
 Vec32 = NDArray[np.float32]
 
@@ -158,12 +158,14 @@ _COORDS: Array = taxel_coords_1d()
 
 
 def _contact_stats(pressure: Array, threshold_n: float) -> list[list[float]]:
-    """Raw contact statistics (SI) of each ``32×32`` map in ``pressure`` (leading axes flattened):
+    """Raw contact statistics (SI) of each taxel map in ``pressure`` (leading axes flattened):
     ``[force, area, cx, cy, Sxx, Syy, Sxy, peak, mean pressure]`` with ``S`` the force-weighted
     central second moments of the taxel centres; all 0 where nothing touches."""
     p = np.asarray(pressure, dtype=np.float64)
     if p.ndim < 2 or p.shape[-2:] != (TAXELS_PER_SIDE, TAXELS_PER_SIDE):
-        raise ValueError(f"pressure must have shape (..., 32, 32), got {p.shape}")
+        raise ValueError(
+            f"pressure must have shape (..., {TAXELS_PER_SIDE}, {TAXELS_PER_SIDE}), got {p.shape}"
+        )
     if not threshold_n >= 0:
         raise ValueError(f"threshold_n must be ≥ 0, got {threshold_n!r}")
     from tdhl.features import _kernels
@@ -210,7 +212,8 @@ def _principal(sxx: float, syy: float, sxy: float) -> tuple[float, float, float]
 
 
 def pressure_features(pressure: Array, threshold_n: float) -> Array:
-    """Contact geometry of pressure-array samples ``(..., 32, 32)`` (N per taxel).
+    """Contact geometry of pressure-array samples ``(..., n, n)``, ``n`` =
+    :data:`~tdhl.sensors.grid.TAXELS_PER_SIDE` (N per taxel).
 
     Only taxels reading more than ``threshold_n`` count as touching; their readings are the
     weights ``w``. Returns ``(..., 9)`` in SI units, columns :data:`PRESSURE_FEATURE_NAMES`:
@@ -410,7 +413,7 @@ class TactileFeatureExtractor:
     :class:`ReferenceFeatureExtractor` is the numpy reference it is tested against.
     """
 
-    def __init__(self, config: FeatureConfig | None = None, n_pads: int = 2) -> None:
+    def __init__(self, config: FeatureConfig | None = None, n_pads: int = GRIPPER_PADS) -> None:
         if isinstance(n_pads, bool) or not isinstance(n_pads, int) or n_pads < 1:
             raise ValueError(f"n_pads must be an integer ≥ 1, got {n_pads!r}")
         cfg = FeatureConfig() if config is None else config
@@ -557,7 +560,9 @@ class TactileFeatureExtractor:
         self._tick = kn.extractor_tick
 
     @staticmethod
-    def feature_names(config: FeatureConfig | None = None, n_pads: int = 2) -> dict[str, list[str]]:
+    def feature_names(
+        config: FeatureConfig | None = None, n_pads: int = GRIPPER_PADS
+    ) -> dict[str, list[str]]:
         """Name of every entry of each modality's vector (empty list where disabled)."""
         cfg = FeatureConfig() if config is None else config
         tf = TIME_FEATURE_NAMES
@@ -593,7 +598,7 @@ class TactileFeatureExtractor:
         return names
 
     @staticmethod
-    def dims(config: FeatureConfig | None = None, n_pads: int = 2) -> dict[str, int]:
+    def dims(config: FeatureConfig | None = None, n_pads: int = GRIPPER_PADS) -> dict[str, int]:
         """Vector length per modality (0 where disabled), without needing any data."""
         return {m: len(v) for m, v in TactileFeatureExtractor.feature_names(config, n_pads).items()}
 
@@ -620,7 +625,10 @@ class TactileFeatureExtractor:
         k = self.config.samples_per_tick
         pressure, film, vib, temp = frame.pressure, frame.film, frame.vibration, frame.temperature
         if pressure.shape != (p, TAXELS_PER_SIDE, TAXELS_PER_SIDE):
-            raise ValueError(f"frame.pressure must be ({p}, 32, 32), got {pressure.shape}")
+            raise ValueError(
+                f"frame.pressure must be ({p}, {TAXELS_PER_SIDE}, {TAXELS_PER_SIDE}), "
+                f"got {pressure.shape}"
+            )
         if film.shape != (p, k) or vib.shape != (p, k):
             raise ValueError(
                 f"frame.film and frame.vibration must be ({p}, {k}) (n_pads, samples_per_tick), "

@@ -19,10 +19,11 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 
 from tdhl.arrays import Array
-from tdhl.sensors.grid import TAXELS_PER_SIDE
+from tdhl.sensors.grid import GRIPPER_PADS, TAXELS_PER_SIDE
 
 CALIBRATION_SEED = 5250
-N_ARRAYS = 2
+N_ARRAYS = GRIPPER_PADS
+"""One table per pressure array of the gripper."""
 K_SPREAD = 0.06
 """Relative std of k_ij across an array (after spatial smoothing)."""
 CAL_ERROR = 0.004
@@ -30,7 +31,8 @@ CAL_ERROR = 0.004
 
 
 def generate_calibration(seed: int = CALIBRATION_SEED) -> dict[str, Array]:
-    """``k_true`` and ``k_cal``, each ``(2, 32, 32)``, for the left and right arrays."""
+    """``k_true`` and ``k_cal``, each ``(N_ARRAYS, TAXELS_PER_SIDE, TAXELS_PER_SIDE)``, for the
+    left and right arrays."""
     rng = np.random.default_rng(seed)
     n = TAXELS_PER_SIDE
     raw = rng.standard_normal((N_ARRAYS, n, n))
@@ -63,8 +65,9 @@ def load_calibration() -> dict[str, Array]:
     with np.load(path) as data:
         out = {k: np.asarray(data[k], dtype=float) for k in ("k_true", "k_cal")}
     for key, arr in out.items():
-        if arr.shape != (N_ARRAYS, TAXELS_PER_SIDE, TAXELS_PER_SIDE) or not np.all(arr > 0):
-            raise ValueError(f"{path}: field {key!r} must be positive with shape (2, 32, 32)")
+        shape = (N_ARRAYS, TAXELS_PER_SIDE, TAXELS_PER_SIDE)
+        if arr.shape != shape or not np.all(arr > 0):
+            raise ValueError(f"{path}: field {key!r} must be positive with shape {shape}")
     return out
 
 

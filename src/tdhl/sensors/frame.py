@@ -1,6 +1,8 @@
 """The :class:`TactileFrame`: what the tactile suite reports once per control tick.
 
-Array layout (``P`` = number of pads, 2 on the gripper: 0 left, 1 right; 1 on the probe bench):
+Array layout (``P`` = number of pads, 2 on the gripper: 0 left, 1 right; 1 on the probe bench;
+each array is :data:`~tdhl.sensors.grid.TAXELS_PER_SIDE` = 32 taxels square, so a gripper sample
+is :data:`~tdhl.sensors.grid.PRESSURE_SHAPE`):
 
 * ``pressure`` — ``(P, 32, 32)`` float64, N per taxel, the latest 100 Hz array sample. Row ``i``
   runs along the pad's +y axis, column ``j`` along +x (pad frame, z out of the pad face).

@@ -1,7 +1,8 @@
 """Video frames: the rendered scene beside the two tactile pressure maps.
 
-* :func:`pressure_image` paints the ``(2, 32, 32)`` pressure array (N per taxel) as two square
-  heat maps, left pad then right pad, in the perceptually uniform ``viridis`` colormap.
+* :func:`pressure_image` paints the gripper's pressure sample (``(2, rows, cols)``, N per taxel;
+  :data:`tdhl.sensors.grid.PRESSURE_SHAPE`) as two heat maps, left pad then right pad, in the
+  perceptually uniform ``viridis`` colormap.
 * :func:`pressure_panel` adds what a reader needs: the pad of each map ("left pad", "right
   pad") and a colour scale with its values in N per taxel.
 * :func:`compose_frame` puts a scene image (e.g. :func:`tdhl.sim.render.render_rgb`) and that
@@ -50,10 +51,11 @@ def _nearest_indices(n_out: int, n_in: int) -> NDArray[np.intp]:
 def pressure_image(pressure: NDArray[np.floating], height_px: int, max_n: float = 0.5) -> RGBImage:
     """Paint the two pads' pressure maps side by side as a ``(height_px, W, 3)`` uint8 image.
 
-    ``pressure`` is ``(2, R, C)`` (``(2, 32, 32)`` on the gripper), N per taxel; pad 0 (left) is
-    drawn on the left. Row ``i`` of a map is image row ``i`` from the top and column ``j`` image
-    column ``j`` from the left (pad frame +y down, +x right). Each map is upscaled with nearest
-    neighbour so taxels stay crisp squares: it is ``height_px`` tall and
+    ``pressure`` is ``(2, R, C)``, N per taxel (:data:`tdhl.sensors.grid.PRESSURE_SHAPE` on the
+    gripper; this layer sits below the sensors, so it takes ``R`` and ``C`` from its input); pad 0
+    (left) is drawn on the left. Row ``i`` of a map is image row ``i`` from the top and column
+    ``j`` image column ``j`` from the left (pad frame +y down, +x right). Each map is upscaled
+    with nearest neighbour so taxels stay crisp squares: it is ``height_px`` tall and
     ``round(C · height_px / R)`` wide; a thin white separator sits between the two.
 
     Values are clipped to ``[0, max_n]`` N (``max_n`` maps to the top colour, yellow; 0 N to

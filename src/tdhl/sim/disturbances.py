@@ -356,18 +356,7 @@ def _segment_distance(p: Array, a: Array, b: Array) -> float:
 
 @dataclass(frozen=True)
 class DisturbanceConfig:
-    """Which disturbances an episode has."""
+    """Which disturbances an episode has (what each level sets: ``tdhl.tasks.scenarios``)."""
 
     wind: WindConfig | None = None
     obstacle: ObstacleConfig | None = None
-
-    @staticmethod
-    def level(name: str) -> DisturbanceConfig:
-        """``none`` | ``default`` (wind 0–5 m/s, an obstacle) | ``stress`` (wind 7–10 m/s)."""
-        if name == "none":
-            return DisturbanceConfig()
-        if name == "default":
-            return DisturbanceConfig(wind=DEFAULT_WIND, obstacle=DEFAULT_OBSTACLE)
-        if name == "stress":
-            return DisturbanceConfig(wind=STRESS_WIND, obstacle=STRESS_OBSTACLE)
-        raise ValueError(f"unknown disturbance level {name!r}; known: none, default, stress")

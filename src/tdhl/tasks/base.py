@@ -46,22 +46,19 @@ from tdhl.limits import LIGHTING_FACTOR, TIMEOUT_S, WIND_M_S, check_snr_db, chec
 from tdhl.sensors.frame import TactileFrame
 from tdhl.sensors.suite import SuiteConfig, TactileSuite
 from tdhl.sim.bodies import BodyBuilder
-from tdhl.sim.catalog import Catalog, load_catalog
-from tdhl.sim.disturbances import DisturbanceConfig, MovingObstacle, Wind
+from tdhl.sim.catalog import Catalog, ObjectSpec, load_catalog
+from tdhl.sim.disturbances import MovingObstacle, Wind
 from tdhl.sim.estimate import EstimatorConfig
 from tdhl.sim.robot import Robot
 from tdhl.sim.scenes import TABLE_TOP_Z_M, build_table
 from tdhl.sim.ur5e import FINGER_TRAVEL_M, GRIP_FORCE_MAX_N, GRIP_FORCE_MIN_N
 from tdhl.sim.world import World
 from tdhl.tasks.metrics import MetricsRecorder
+from tdhl.tasks.scenarios import scenario
 
 LIGHTING_FACTORS: Mapping[str, float] = {"normal": 1.0, "dim": 3.0, "dark": 6.0}
 """Multiplier of the pose estimate's noise per named lighting setting (the paper's changed
 illumination; the vision stand-in degrades, touch does not)."""
-
-LEVEL_NOISE_SNR_DB: Mapping[str, float | None] = {"none": None, "default": 20.0, "stress": 10.0}
-"""Sensor SNR per disturbance level when ``noise_snr_db`` is left at ``"auto"``: 20 dB is the
-paper's "real sensor" setting, 10 dB its stress scenario."""
 
 PROPRIO_DIM = 21
 """Length of :meth:`TaskCell.proprio`: q (6), q̇ (6), TCP xyz (3), TCP yaw cos/sin (2), opening,
@@ -95,11 +92,13 @@ class TaskSettings:
     objects: str | None = None
     """Path of a user catalog YAML (``--objects FILE``); None: the shipped catalog."""
     disturbance: str = "default"
-    """``none`` | ``default`` | ``stress`` (stress also switches to the ``stress`` objects and
-    10 dB sensor noise unless those are given)."""
+    """A level of :data:`~tdhl.tasks.scenarios.SCENARIOS`: ``none`` | ``default`` | ``stress``
+    (stress also switches to the ``stress`` objects and 10 dB sensor noise unless those are
+    given)."""
     noise_snr_db: float | str | None = "auto"
     """Sensor SNR in dB, within :data:`~tdhl.limits.SNR_DB` (0–60 dB: below 0 the noise drowns
-    the signal); None turns noise off; ``"auto"``: per level (none: off, default 20 dB, stress
+    the signal); None turns noise off; ``"auto"``: the level's
+    (:attr:`~tdhl.tasks.scenarios.Scenario.noise_snr_db`: none off, default 20 dB, stress
     10 dB)."""
     lighting: str | float = "normal"
     """``normal`` | ``dim`` | ``dark`` or a factor in :data:`~tdhl.limits.LIGHTING_FACTOR`
@@ -137,10 +136,13 @@ class TaskSettings:
             TIMEOUT_S.check("timeout_s", self.timeout_s)
         except ValueError as exc:
             raise TaskError(str(exc)) from None
-        DisturbanceConfig.level(self.disturbance)  # raises naming the known levels
+        try:
+            level = scenario(self.disturbance)
+        except ValueError as exc:  # names the known levels
+            raise TaskError(str(exc)) from None
         if self.surface not in SURFACES:
             raise TaskError(f"TaskSettings.surface must be one of {SURFACES}, got {self.surface!r}")
-        if self.wind_m_s is not None and DisturbanceConfig.level(self.disturbance).wind is None:
+        if self.wind_m_s is not None and level.disturbance.wind is None:
             raise TaskError("TaskSettings.wind_m_s needs a level with wind (default or stress)")
         self.lighting_factor()  # validates
 
@@ -161,8 +163,10 @@ class TaskSettings:
             raise TaskError(str(exc)) from None
 
     def snr_db(self) -> float | None:
+        """The sensor SNR (dB) in effect: :attr:`noise_snr_db`, or the level's when ``"auto"``;
+        None: no noise."""
         if self.noise_snr_db == "auto":
-            return LEVEL_NOISE_SNR_DB[self.disturbance]
+            return scenario(self.disturbance).noise_snr_db
         return None if self.noise_snr_db is None else float(self.noise_snr_db)
 
 
@@ -404,9 +408,10 @@ class TaskCell:
         self.settings = settings
         # A rebuild (Task._fresh_server) reuses the catalog of the cell it rebuilds.
         self.catalog: Catalog = _REBUILDING[-1] if _REBUILDING else load_catalog(settings.objects)
+        level = scenario(settings.disturbance)
         tag = settings.object_set
-        if tag is None:
-            tag = "stress" if settings.disturbance == "stress" else default_object_set
+        if tag is None:  # the level's set (the stress objects), else the task's
+            tag = default_object_set if level.object_set is None else level.object_set
         try:
             self.specs = self.catalog.select(tag)
         except (KeyError, ValueError) as exc:
@@ -428,7 +433,7 @@ class TaskCell:
         self.slip_loop = SlipLoop(self.robot, SlipLoopConfig())
         self.slip_loop_on = False
         self.slip_response = SlipResponse(self.slip_loop.config.threshold_n, self.dt_s)
-        self.disturbance = DisturbanceConfig.level(settings.disturbance)
+        self.disturbance = level.disturbance
         if settings.wind_m_s is not None and self.disturbance.wind is not None:
             wind = dataclasses.replace(self.disturbance.wind, speed_range_m_s=settings.wind_m_s)
             self.disturbance = dataclasses.replace(self.disturbance, wind=wind)
@@ -554,13 +559,16 @@ class TaskCell:
     FLAT_SPEED_M_S = 0.25
     FLAT_YAW_RATE_RAD_S = 1.5
     FLAT_GRIP_RANGE_N = (GRIP_FORCE_MIN_N, 90.0)
+    """Grip force (N) as grip → 0⁺ and at grip = 1: the one source of the flat grip levels."""
     FLAT_ACTION_DIM = 5
+    """[vx, vy, vz, ω_yaw, grip]."""
 
     def flat_command(self, action: Array) -> None:
         """Apply a flat action [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for the next tick.
 
-        The first four scale to 0.25 m/s and 1.5 rad/s of a top-down TCP (world frame), the target
-        kept inside the workspace box; grip > 0 closes with 3 + grip·87 N (changes are sent as a
+        The first four scale to :attr:`FLAT_SPEED_M_S` and :attr:`FLAT_YAW_RATE_RAD_S` of a
+        top-down TCP (world frame), the target kept inside the workspace box; grip > 0 closes
+        with lo + grip·(hi − lo) N, (lo, hi) = :attr:`FLAT_GRIP_RANGE_N` (changes are sent as a
         new force), grip ≤ 0 opens.
         """
         if self._flat_pose is None:
@@ -721,8 +729,9 @@ class Task(ABC):
 
     # -- episode -------------------------------------------------------------------------------
     @abstractmethod
-    def reset(self, seed: int) -> None:
-        """Start a seeded episode (same seed → same episode)."""
+    def reset(self, seed: int, spec: ObjectSpec | None = None) -> None:
+        """Start a seeded episode (same seed → same episode); ``spec``: this object of the
+        task's set instead of a drawn one."""
 
     _cell: TaskCell
     episode: EpisodeState
@@ -735,47 +744,6 @@ class Task(ABC):
     def phase(self) -> str:
         """The current phase (decides which options are admissible)."""
         return self.episode.phase
-
-    # Shorthands of the episode state (read and written by the tasks' code).
-    @property
-    def _phase(self) -> str:
-        return self.episode.phase
-
-    @_phase.setter
-    def _phase(self, value: str) -> None:
-        self.episode.phase = value
-
-    @property
-    def _done(self) -> bool:
-        return self.episode.done
-
-    @_done.setter
-    def _done(self, value: bool) -> None:
-        self.episode.done = value
-
-    @property
-    def _info(self) -> dict[str, Any]:
-        return self.episode.info
-
-    @_info.setter
-    def _info(self, value: dict[str, Any]) -> None:
-        self.episode.info = value
-
-    @property
-    def _options_run(self) -> int:
-        return self.episode.options_run
-
-    @_options_run.setter
-    def _options_run(self, value: int) -> None:
-        self.episode.options_run = value
-
-    @property
-    def _flat_ticks(self) -> int:
-        return self.episode.flat_ticks
-
-    @_flat_ticks.setter
-    def _flat_ticks(self, value: int) -> None:
-        self.episode.flat_ticks = value
 
     @abstractmethod
     def estimate(self) -> NDArray[np.float32]:
@@ -849,7 +817,7 @@ class Task(ABC):
         """Execute option ``index`` until its event or timeout; an inadmissible option costs one
         tick and r_H = −0.5. r_S is the change of :meth:`_potential`, or at the end of the
         episode 1 − the potential before (success) / −0.5 (failure)."""
-        if self._done:
+        if self.episode.done:
             raise TaskError("the episode is over; call reset()")
         if not 0 <= index < len(self.options):
             raise TaskError(
@@ -857,12 +825,12 @@ class Task(ABC):
             )
         cell = self.cell
         spec = self.options[index]
-        self._options_run += 1
+        self.episode.options_run += 1
         before = self._potential()
         if self.phase not in spec.phases:
             cell.tick()
             st = cell.take_stats()
-            if cell.timed_out and not self._done:
+            if cell.timed_out and not self.episode.done:
                 self._finish("timeout")
             return OptionOutcome(
                 "inadmissible", st.ticks, -0.5, st.r_low(), 0.0, st.slip_excess_n()
@@ -870,8 +838,7 @@ class Task(ABC):
         self._refresh_estimate()
         motions = Motions(cell, self._check)
         try:
-            # TEMP(issue 15): tasks not yet on skills dispatch by name in their own _execute
-            event, r_high = self._execute(spec if spec.run is not None else spec.name, motions)  # type: ignore[arg-type]
+            event, r_high = self._execute(spec, motions)
         except OptionAbort as abort:
             event = abort.event
             self._finish(abort.reason)
@@ -879,8 +846,8 @@ class Task(ABC):
         cell.slip_response.option_ended(cell.elapsed_s)
         st = cell.take_stats()
         r_state = self._potential() - before
-        if self._done:
-            r_state = (1.0 - before) if self._info.get("success") else -0.5
+        if self.episode.done:
+            r_state = (1.0 - before) if self.episode.info.get("success") else -0.5
         return OptionOutcome(event, st.ticks, r_high, st.r_low(), r_state, st.slip_excess_n())
 
     def flat_tick(self, action: Array) -> tuple[float, float]:
@@ -889,20 +856,21 @@ class Task(ABC):
         cell = self.cell
         before = self._flat_potential()
         cell.flat_command(action)
-        self._flat_ticks += 1  # counted first: the tick's listeners know it is a flat episode
+        # Counted first: the tick's listeners know it is a flat episode.
+        self.episode.flat_ticks += 1
         cell.tick()
-        if self._flat_ticks % 10 == 0:
+        if self.episode.flat_ticks % 10 == 0:
             self._refresh_estimate()
         try:
             self._check()
         except OptionAbort as abort:
             self._finish(abort.reason)
-        if not self._done:
+        if not self.episode.done:
             self._flat_judge()
         st = cell.take_stats()
         r_state = self._flat_potential() - before
-        if self._done:
-            r_state = 1.0 if self._info.get("success") else -0.5
+        if self.episode.done:
+            r_state = 1.0 if self.episode.info.get("success") else -0.5
         return st.r_low(), r_state
 
     @abstractmethod
@@ -913,7 +881,7 @@ class Task(ABC):
         """Whether the episode is over because its time limit (``TaskSettings.timeout_s``) ran
         out — episode reason ``"timeout"``: a truncation in Gymnasium's terms, not a terminal
         state (drop, crush, force limit, success... are)."""
-        return self.done() and self._info.get("reason") == "timeout"
+        return self.done() and self.episode.info.get("reason") == "timeout"
 
     @abstractmethod
     def episode_info(self) -> dict[str, Any]:
@@ -932,7 +900,6 @@ class Task(ABC):
     SLIP_SPEED_M_S: ClassVar[float] = 0.005
     """Ground-truth slip speed (m/s) above which a tick counts as slipping in the metrics."""
     metrics: MetricsRecorder
-    _slip_ticks: int
 
     def _record_metrics(
         self,
@@ -956,13 +923,6 @@ class Task(ABC):
             transporting=transporting,
             slipping=slipping,
         )
-
-    def _count_tactile_slip(self, frame: TactileFrame) -> None:
-        """Tactile slip event (what the agent's side sees): ticks in a row with δ above τ."""
-        if float(frame.slip) > self._cell.slip_loop.config.threshold_n:
-            self._slip_ticks += 1
-        else:
-            self._slip_ticks = 0
 
     phase_defaults: ClassVar[dict[str, str]] = {}
     """Phase → the option a ``fixed:<name>`` agent uses where ``name`` is not admissible (the

@@ -3,7 +3,8 @@
 Every consumer derives from :data:`SCENARIOS`: :class:`~tdhl.tasks.base.TaskSettings` (the sensor
 SNR when ``noise_snr_db="auto"``, the object set when none is given), the task cell (wind and
 obstacle), GraspPlace (the share of episodes on an inclined plate), the CLI's
-``--disturbance`` choices (pinned to :data:`LEVELS` by a test) and docs/design.md §5.5.
+``--disturbance`` choices (spelled out in :mod:`tdhl.cli`, as this module loads the simulator,
+and pinned to :data:`LEVELS` by tests/test_tables.py) and docs/design.md §6.1.
 """
 
 from __future__ import annotations

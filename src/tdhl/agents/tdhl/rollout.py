@@ -2,18 +2,20 @@
 
 Everything random in an episode is seeded from its index (the env's reset seed, the sampling
 generator), so a round of episodes gives the same trajectories whether it runs in this process
-or is spread over worker processes, in any order — the basis of seeded, resumable training.
+or is spread over worker processes (:mod:`tdhl.agents.tdhl.pool`), in any order — the basis of
+seeded, resumable training.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from tdhl.agents.tdhl.buffer import Trajectory
 from tdhl.agents.tdhl.config import TDHLConfig
 from tdhl.agents.tdhl.network import (
     HPDLNetwork,
@@ -22,43 +24,6 @@ from tdhl.agents.tdhl.network import (
     RunningNorm,
     numpy_masked_policy,
 )
-from tdhl.util import cap_threads
-
-
-@dataclass
-class Trajectory:
-    """One episode's decisions (arrays of length T) and its outcome."""
-
-    index: int
-    tactile: NDArray[np.float32]
-    """raw tactile features at each decision (T, D)."""
-    state: NDArray[np.float32]
-    """raw [proprio, estimate] at each decision (T, S)."""
-    mask: NDArray[np.bool_]
-    """options the policy could choose (admissible, minus a re-planned-away one) (T, n)."""
-    action: NDArray[np.int64]
-    logp: NDArray[np.float32]
-    """log-probability of the action under the executed ε-mixture (T,)."""
-    epsilon: NDArray[np.float32]
-    terms: NDArray[np.float32]
-    """eq.-6 terms (high, low, state, slip penalty) of each decision (T, 4)."""
-    ticks: NDArray[np.int64]
-    """control ticks each decision's option consumed (T,)."""
-    success: bool
-    truncated: bool
-    reason: str
-    env_return: float
-    options: list[str] = field(default_factory=list)
-    final_tactile: NDArray[np.float32] | None = None
-    """raw tactile features of the observation after the last decision when the episode was cut
-    (truncated: the task's time limit, a step limit or ``max_decisions``), else None: the value
-    of that observation bootstraps the return (GAE); a terminal state has value 0."""
-    final_state: NDArray[np.float32] | None = None
-    """raw [proprio, estimate] of that observation (see :attr:`final_tactile`)."""
-
-    @property
-    def length(self) -> int:
-        return int(self.action.size)
 
 
 @dataclass(frozen=True)
@@ -182,59 +147,4 @@ def run_episode(
     )
 
 
-# -- worker side ---------------------------------------------------------------------------------
-
-_WORKER_ENV: dict[str, Any] = {}
-
-
-def _worker_env(env_fn: Callable[[], Any]) -> Any:
-    key = repr(env_fn)
-    if key not in _WORKER_ENV:
-        for other in list(_WORKER_ENV):
-            _WORKER_ENV.pop(other).close()
-        _WORKER_ENV[key] = env_fn()
-    return _WORKER_ENV[key]
-
-
-@dataclass(frozen=True)
-class RoundJob:
-    """What a worker needs to run its share of a round."""
-
-    env_fn: Callable[[], Any]
-    config: TDHLConfig
-    dims: dict[str, int]
-    state_dim: int
-    n_options: int
-    net_state: dict[str, Any]
-    tactile_norm: dict[str, Any]
-    state_norm: dict[str, Any]
-    slip_rule: SlipRule | None
-    episodes: tuple[tuple[int, int, float, tuple[int, ...]], ...]
-    """(index, env seed, ε, sampling seed) per episode."""
-
-
-def build_policy(job: RoundJob) -> Policy:
-    net = HPDLNetwork(job.dims, job.state_dim, job.n_options, job.config)
-    net.load_state_dict(job.net_state)
-    net.eval()
-    t_norm = RunningNorm(sum(job.dims.values()))
-    t_norm.load_state_dict(job.tactile_norm)
-    s_norm = RunningNorm(job.state_dim)
-    s_norm.load_state_dict(job.state_norm)
-    return Policy(net, t_norm, s_norm, job.slip_rule)
-
-
-def run_job(job: RoundJob) -> list[Trajectory]:
-    """Run a job's episodes in this process (the pool's work function)."""
-    cap_threads(1)
-    env = _worker_env(job.env_fn)
-    policy = build_policy(job)
-    return [
-        run_episode(env, policy, index, seed, eps, job.config, sample_seed)
-        for index, seed, eps, sample_seed in job.episodes
-    ]
-
-
-def close_worker_envs() -> None:
-    for key in list(_WORKER_ENV):
-        _WORKER_ENV.pop(key).close()
+__all__ = ["Policy", "SlipRule", "run_episode"]

@@ -141,14 +141,16 @@ def hpdl_forward_timings(calls: int = 500) -> dict[str, Any]:
     from tdhl.agents.tdhl.config import TDHLConfig
     from tdhl.agents.tdhl.network import HPDLNetwork, NumpyHPDL
     from tdhl.experiments.bench.timing import median_us
+    from tdhl.features.modalities import TactileFeatureExtractor
     from tdhl.util import cap_threads
 
     cap_threads(1)
-    dims = {"pressure": 50, "texture": 35, "temperature": 18}
+    dims = TactileFeatureExtractor.dims()  # the gripper's pads, default features
+    n_tactile = sum(dims.values())
     net = HPDLNetwork(dims, 41, 11, TDHLConfig()).eval()
     fast = NumpyHPDL(net)
-    tac, st = np.zeros(103, np.float32), np.zeros(41, np.float32)
-    tac_t, st_t = torch.zeros(1, 1, 103), torch.zeros(1, 1, 41)
+    tac, st = np.zeros(n_tactile, np.float32), np.zeros(41, np.float32)
+    tac_t, st_t = torch.zeros(1, 1, n_tactile), torch.zeros(1, 1, 41)
 
     def torch_forward() -> None:
         with torch.inference_mode():

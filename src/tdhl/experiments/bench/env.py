@@ -48,6 +48,7 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the ids)
+    from tdhl.tasks.base import TaskCell
 
     env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="default")
     world = env.unwrapped.task.cell.world  # type: ignore[attr-defined]
@@ -66,7 +67,7 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
     try:
         obs, _ = env.reset(seed=seed)
         for _ in range(20):  # warm-up: numba loads, first contacts
-            obs, *_ = env.step(np.zeros(5, dtype=np.float32))
+            obs, *_ = env.step(np.zeros(TaskCell.FLAT_ACTION_DIM, dtype=np.float32))
         obs, _ = env.reset(seed=seed)
         world.client.stepSimulation = timed_step
         t_ep = 0.0
@@ -104,11 +105,11 @@ def reset_timings(resets: int = 10) -> dict[str, float]:
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the ids)
-    from tdhl.envs.registration import TASK_ENV_NAMES
+    from tdhl.tasks.registry import TASKS
 
     out: dict[str, float] = {}
-    for task, name in TASK_ENV_NAMES.items():
-        env = gym.make(f"tdhl/{name}Flat-v0", disturbance="default")
+    for task, entry in TASKS.items():
+        env = gym.make(entry.env_id(flat=True), disturbance="default")
         try:
             env.reset(seed=0)
             t0 = time.perf_counter()

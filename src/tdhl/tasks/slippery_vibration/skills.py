@@ -1,0 +1,379 @@
+"""SlipperyVibration's options: the agent side's belief and the skills that run on it.
+
+The skills see what an agent may see — the pads' pressure arrays and slip channel
+(``cell.frame``), proprioception and the grip commands of the robot, the vision stand-in's
+noisy estimates of the ball and the cup (:class:`SlipperyVibrationBelief`, refreshed through
+the ``look`` the task hands over) and the scene's known geometry (the plate top, the table top)
+— never the ball's variant, mass, friction or damage force. They run on the motion primitives
+(:class:`~tdhl.tasks.base.Motions`); the task's per-tick checks ride along in every tick and
+end an option early by raising :class:`~tdhl.tasks.base.OptionAbort`.
+
+Each option of :data:`SV_OPTIONS` is declared once with the skill that runs it and its r_H
+rule (docs/design.md §5.3); the task applies its own outcome rule (a place ends and judges the
+episode) in ``SlipperyVibrationTask._after_option``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+
+from tdhl.arrays import Array
+from tdhl.control.kinematics import grasp_axis_yaw
+from tdhl.sim.estimate import PoseEstimate
+from tdhl.sim.scenes import TABLE_TOP_Z_M
+from tdhl.sim.ur5e import FINGER_TRAVEL_M
+from tdhl.tasks.base import EpisodeState, Motions, OptionAbort, OptionSpec, TaskCell, top_down
+from tdhl.tasks.slippery_vibration.config import SlipperyVibrationConfig
+
+GRIP_LEVELS_N: dict[str, tuple[float, float]] = {
+    "light": (3.0, 4.0),
+    "medium": (6.5, 8.0),
+    "firm": (15.0, 20.0),
+}
+"""Grip level → (start force, slip-loop cap) in N. ``fixed`` grasps keep the start force;
+``adaptive`` ones run the eq.-7 slip loop up to the cap. 3 N is the gripper's floor."""
+
+PROBE_FORCE_N = 3.0
+"""Probe squeeze (N): the gripper's floor, below every variant's damage force."""
+
+GRASP_MODES = ("fixed", "adaptive")
+
+
+@dataclass
+class SlipperyVibrationBelief:
+    """What the agent side knows and remembers in one episode (never ground truth)."""
+
+    estimate: PoseEstimate
+    """The latest vision estimate of the ball (at each decision, and from above at a grasp and
+    over the cup before a place: the ball wanders in the dish while the arm travels)."""
+    cup_xy_estimate: tuple[float, float]
+    """The vision estimate of the cup centre (m, world; drawn once per episode)."""
+    grip_level: str = "medium"
+    """Level of the latest grasp (:data:`GRIP_LEVELS_N`): the hold's slip-loop cap."""
+    yaw_rad: float = 0.0
+    """Closing-axis yaw of the latest approach: the ball is carried and set down at it."""
+    hold_clock_s: float = 0.0
+    """Time held since the lift (the hold options run until ``config.hold_s``)."""
+    probes: int = 0
+    """Probe options run so far (the third and later earn less r_H)."""
+    grasps: int = 0
+    """Grasp options run so far."""
+
+
+class SlipperyVibrationSkills:
+    """The option code of SlipperyVibration over a :class:`SlipperyVibrationBelief`.
+
+    Built by the task at each reset. From the cell it uses the robot (TCP pose, opening, grip
+    commands), ``grip``/``release``, the tick period, the slip loop's threshold τ and the
+    sensor frame's pressure and slip channels; the phase it writes is the episode's
+    (``episode.phase``: the task's tick bookkeeping counts the ball as transported while it is
+    ``held``/``carry``, so it changes at the moment the gripper lets go, inside the option).
+    """
+
+    APPROACH_HEIGHT_M = 0.10
+    LIFT_HEIGHT_M = 0.15
+    PROBE_LIFT_M = 0.01
+    FAST_M_S = 0.25
+    FINE_M_S = 0.08
+    PROBE_M_S = 0.02
+    GRASP_ABOVE_EQUATOR_M = 0.004
+    """Pad centres this far above the resting ball's equator: flat pads touch a sphere at its
+    equator anywhere on their 20 mm face, and the higher pads clear the dish and the plate's
+    upward stroke."""
+    PLACE_DROP_M = 0.004
+    """Height of the ball's bottom above the cup floor at release (m)."""
+    SLIP_EVENT_TICKS = 10
+    """Ticks of δ > τ in a row that end a hold option with a slip event."""
+    LOST_TICKS = 5
+    """Ticks without sensed contact on a pad after which a lifting grasp has lost the ball."""
+    TOUCH_N = 0.3
+    """Summed pressure per array above which a pad senses contact (N, the sensor's reading)."""
+
+    def __init__(
+        self,
+        cell: TaskCell,
+        episode: EpisodeState,
+        belief: SlipperyVibrationBelief,
+        *,
+        config: SlipperyVibrationConfig,
+        plate_top_z_m: float,
+        look: Callable[[], PoseEstimate],
+        on_set_down: Callable[[], None],
+    ) -> None:
+        """``look``: a fresh vision estimate of the ball. ``plate_top_z_m``: the platform
+        plate's top at rest (scene geometry). ``on_set_down``: tells the task's ground-truth
+        bookkeeping that the ball was put back into the dish, the moment the gripper has let
+        go of it (its drop check waits for the next lift)."""
+        self.cell = cell
+        self.episode = episode
+        self.belief = belief
+        self.config = config
+        self.plate_top_z_m = plate_top_z_m
+        self.look = look
+        self.on_set_down = on_set_down
+
+    # -- what the sensors say ------------------------------------------------------------------
+    def sensed_contact(self) -> bool:
+        """Both pressure arrays feel a load (the sensor's reading, not ground truth)."""
+        frame = self.cell.frame
+        if frame is None:
+            return False
+        return bool(
+            float(frame.pressure[0].sum()) > self.TOUCH_N
+            and float(frame.pressure[1].sum()) > self.TOUCH_N
+        )
+
+    def _slipping(self) -> bool:
+        """This tick's slip degree δ is above the slip loop's τ (the tactile slip signal)."""
+        frame = self.cell.frame
+        assert frame is not None
+        return float(frame.slip) > self.cell.slip_loop.config.threshold_n
+
+    # -- motions -------------------------------------------------------------------------------
+    def _grasp_pose(self) -> tuple[float, Array]:
+        """(closing-axis yaw, pad-centre target) from the estimate and the known plate height.
+
+        A hopping ball's estimated height is wherever the camera caught it; its resting centre is
+        the plate top (scene geometry) plus the estimated radius.
+        """
+        est = self.belief.estimate
+        yaw, width = grasp_axis_yaw(est)
+        if width > 2 * FINGER_TRAVEL_M - 0.005:
+            raise OptionAbort("failed", f"ball {width * 1000:.0f} mm wide does not fit")
+        z = self.plate_top_z_m + float(est.extents_m[2]) / 2 + self.GRASP_ABOVE_EQUATOR_M
+        return yaw, np.array([est.position_m[0], est.position_m[1], z])
+
+    def _approach(self, motions: Motions) -> tuple[float, Array]:
+        yaw, target = self._grasp_pose()
+        self.cell.release()
+        above = target + np.array([0.0, 0.0, self.APPROACH_HEIGHT_M])
+        if not motions.move(top_down(above, yaw), self.FAST_M_S):
+            raise OptionAbort("failed", "approach not reached")
+        # Look again from above: the ball wanders in the dish while the arm travels.
+        self.belief.estimate = self.look()
+        _, target = self._grasp_pose()
+        if not motions.move(top_down(target, yaw), self.FINE_M_S):
+            raise OptionAbort("failed", "grasp pose not reached")
+        return yaw, target
+
+    def _retreat_up(self, motions: Motions, dz_m: float = 0.08) -> None:
+        pose = self.cell.robot.tcp_pose_world()
+        pose[2, 3] += dz_m
+        motions.move(top_down(pose[:3, 3], self.belief.yaw_rad), self.FAST_M_S, timeout_s=2.0)
+
+    def _lift(self, motions: Motions, dz_m: float, speed_m_s: float) -> bool:
+        """Lift by ``dz_m``; False once the pads have not sensed the ball for a few ticks."""
+        lost = 0
+
+        def gone() -> bool:
+            nonlocal lost
+            lost = 0 if self.sensed_contact() else lost + 1
+            return lost >= self.LOST_TICKS
+
+        pose = self.cell.robot.tcp_pose_world()
+        up = top_down([pose[0, 3], pose[1, 3], pose[2, 3] + dz_m], self.belief.yaw_rad)
+        motions.move(up, speed_m_s, until=gone)
+        return lost < self.LOST_TICKS
+
+    # -- the options ---------------------------------------------------------------------------
+    def probe(self, motions: Motions, lift: bool) -> str:
+        """``probe_press`` / ``probe_lift`` (with ``lift``): touch the ball with the gripper's
+        floor force and let go; ``contact`` if the pads felt it."""
+        b = self.belief
+        b.probes += 1
+        b.yaw_rad, _ = self._approach(motions)
+        opening = motions.close(PROBE_FORCE_N)
+        touched = opening > 0.004 and self.sensed_contact()
+        if touched:
+            if lift:
+                motions.wait(0.2)
+                self._lift(motions, self.PROBE_LIFT_M, self.PROBE_M_S)
+            else:
+                motions.wait(0.4)
+        motions.open(0.3)
+        self._retreat_up(motions, 0.06)
+        return "contact" if touched else "failed"
+
+    def grasp(self, motions: Motions, level: str, mode: str) -> str:
+        """``grasp_<level>_<mode>``: close with the level's force (``adaptive``: the slip loop
+        up to its cap) and lift; ``slip`` if the ball slipped out low (back into the dish)."""
+        b = self.belief
+        b.grasps += 1
+        b.yaw_rad, _ = self._approach(motions)
+        force, cap = GRIP_LEVELS_N[level]
+        b.grip_level = level
+        opening = motions.close(force, cap if mode == "adaptive" else None)
+        if opening < 0.004 or not self.sensed_contact():
+            motions.open(0.2)
+            self._retreat_up(motions)
+            return "failed"
+        held = self._lift(motions, self.LIFT_HEIGHT_M, self.FINE_M_S)
+        if not held:
+            # The ball slipped out low (before the drop height): it falls back into the dish.
+            motions.open(0.2)
+            self._retreat_up(motions, 0.04)
+            return "slip"
+        self.episode.phase = "held"
+        b.hold_clock_s = 0.0
+        return "lifted"
+
+    def hold(self, motions: Motions, adaptive: bool) -> str:
+        """``hold_rigid`` / ``hold_adaptive``: hold still until ``config.hold_s`` are held;
+        ``slip`` on a tactile slip event or once the pads lost the ball."""
+        cell = self.cell
+        b = self.belief
+        force_now = cell.robot.commanded_grip_force_n
+        cap = GRIP_LEVELS_N[b.grip_level][1]
+        # Re-send the grip: the rigid hold freezes today's force, the adaptive one lets eq. 7
+        # raise it up to the level's cap.
+        cell.grip(force_now, max(cap, force_now) if adaptive else None)
+        remaining = max(self.config.hold_s - b.hold_clock_s, cell.dt_s)
+        ticks = math.ceil(remaining / cell.dt_s - 1e-9)
+        lost = 0
+        slip_ticks = 0  # ticks in a row with δ above τ
+        for _ in range(ticks):
+            motions.tick()
+            b.hold_clock_s += cell.dt_s
+            slip_ticks = slip_ticks + 1 if self._slipping() else 0
+            lost = 0 if self.sensed_contact() else lost + 1
+            if lost >= self.LOST_TICKS:
+                return "slip"  # the ball left the pads (the drop check ends the option)
+            if slip_ticks >= self.SLIP_EVENT_TICKS:
+                return "slip"
+        self.episode.phase = "carry"
+        return "held"
+
+    def place(self, motions: Motions, speed_m_s: float) -> str:
+        """``place`` / ``place_careful``: carry to the estimated cup at ``speed_m_s``, lower the
+        ball onto its floor, release, retreat; ``placed`` (the task then judges the episode)."""
+        cell = self.cell
+        b = self.belief
+        tx, ty = b.cup_xy_estimate
+        pose = cell.robot.tcp_pose_world()
+        z = max(float(pose[2, 3]), self.plate_top_z_m + self.LIFT_HEIGHT_M)
+        if not motions.move(top_down([tx, ty, z], b.yaw_rad), speed_m_s):
+            raise OptionAbort("failed", "cup not reached")
+        # The in-hand height of the ball from the estimate (vision), not from ground truth.
+        est = b.estimate = self.look()
+        tcp_z = float(cell.robot.tcp_pose_world()[2, 3])
+        bottom_to_tcp = tcp_z - (float(est.position_m[2]) - float(est.extents_m[2]) / 2)
+        place_z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
+        motions.move(top_down([tx, ty, place_z], b.yaw_rad), self.FINE_M_S)
+        motions.open(0.4)
+        self.episode.phase = "released"
+        self._retreat_up(motions, 0.1)
+        motions.wait(0.5)
+        return "placed"
+
+    def set_down(self, motions: Motions) -> str:
+        """``set_down``: lower the ball back into the dish at the estimate, open, back up (to
+        grasp again); ``released``."""
+        cell = self.cell
+        b = self.belief
+        yaw, target = b.yaw_rad, self._grasp_pose()[1]
+        pose = cell.robot.tcp_pose_world()
+        above = np.array([target[0], target[1], float(pose[2, 3])])
+        motions.move(top_down(above, yaw), self.FAST_M_S)
+        motions.move(top_down(target + [0.0, 0.0, 0.004], yaw), self.FINE_M_S)
+        motions.open(0.3)
+        self.episode.phase = "pick"
+        self.on_set_down()
+        b.hold_clock_s = 0.0
+        self._retreat_up(motions)
+        return "released"
+
+
+# ============================================================================ r_H rules
+
+
+def probe_r_high(skills: SlipperyVibrationSkills, event: str) -> float:
+    """A probe that touched pays a little twice, then costs (the agent should act on it)."""
+    if event != "contact":
+        return -0.2
+    return 0.05 if skills.belief.probes <= 2 else -0.1
+
+
+def grasp_r_high(skills: SlipperyVibrationSkills, event: str) -> float:
+    return {"lifted": 0.5, "slip": -0.3}.get(event, -0.5)
+
+
+def hold_r_high(skills: SlipperyVibrationSkills, event: str) -> float:
+    return 0.3 if event == "held" else -0.2
+
+
+def set_down_r_high(skills: SlipperyVibrationSkills, event: str) -> float:
+    return -0.1
+
+
+# ============================================================================ options
+
+SV_OPTIONS: tuple[OptionSpec, ...] = (
+    OptionSpec(
+        "probe_press",
+        ("pick",),
+        "touch: close on the ball with 3 N for 0.4 s (contact patch → wall stiffness; the "
+        "platform's vibration through the ball), open, back up",
+        run=partial(SlipperyVibrationSkills.probe, lift=False),
+        r_high=probe_r_high,
+    ),
+    OptionSpec(
+        "probe_lift",
+        ("pick",),
+        "heft: close with 3 N, dwell 0.2 s, lift 1 cm at 2 cm/s feeling for slip (weight against "
+        "friction), open at the top (the ball drops 1 cm back into the dish), back up",
+        run=partial(SlipperyVibrationSkills.probe, lift=True),
+        r_high=probe_r_high,
+    ),
+    *(
+        OptionSpec(
+            f"grasp_{level}_{mode}",
+            ("pick",),
+            f"close with {GRIP_LEVELS_N[level][0]:g} N"
+            + (f", slip loop up to {GRIP_LEVELS_N[level][1]:g} N" if mode == "adaptive" else "")
+            + ", lift 15 cm",
+            run=partial(SlipperyVibrationSkills.grasp, level=level, mode=mode),
+            r_high=grasp_r_high,
+        )
+        for level in GRIP_LEVELS_N
+        for mode in GRASP_MODES
+    ),
+    OptionSpec(
+        "hold_rigid",
+        ("held",),
+        "hold still in the gusts with the grip fixed until 3 s are held (ends early on slip)",
+        run=partial(SlipperyVibrationSkills.hold, adaptive=False),
+        r_high=hold_r_high,
+    ),
+    OptionSpec(
+        "hold_adaptive",
+        ("held",),
+        "hold still with the slip loop up to the grasp level's cap until 3 s are held",
+        run=partial(SlipperyVibrationSkills.hold, adaptive=True),
+        r_high=hold_r_high,
+    ),
+    OptionSpec(
+        "place",
+        ("carry",),
+        "carry to the cup at 0.25 m/s, lower into it, release, retreat",
+        run=partial(SlipperyVibrationSkills.place, speed_m_s=SlipperyVibrationSkills.FAST_M_S),
+    ),
+    OptionSpec(
+        "place_careful",
+        ("carry",),
+        "as place at 0.08 m/s (gentler accelerations)",
+        run=partial(SlipperyVibrationSkills.place, speed_m_s=SlipperyVibrationSkills.FINE_M_S),
+    ),
+    OptionSpec(
+        "set_down",
+        ("held", "carry"),
+        "lower the ball back into the dish, open, back up (to grasp again)",
+        run=SlipperyVibrationSkills.set_down,
+        r_high=set_down_r_high,
+    ),
+)
+"""SlipperyVibration's 𝓗, in the order of the option env's action indices."""
