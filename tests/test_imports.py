@@ -218,3 +218,23 @@ def test_no_upward_imports() -> None:
             if tgt_layer > src_layer:
                 bad.append(f"{mod} (layer {src_layer}) imports {tgt} (layer {tgt_layer})")
     assert not bad, "upward imports:\n" + "\n".join(bad)
+
+
+WHOLE_PACKAGE_TESTS = {"test_fingerprint.py", "test_imports.py", "test_tables.py"}
+"""Tests of the package as a whole; every other test file names the module it tests."""
+TEST_HELPERS = {"conftest.py", "cli_run.py", "fake_option_env.py"}
+
+
+def test_every_test_file_names_the_module_it_tests() -> None:
+    """tests/ mirrors src/tdhl: ``test_<module path, dots as _>[_<topic>].py``."""
+    names = {"_".join(m.split(".")[1:]) for m in _modules() if m != ROOT}
+    bad = []
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        if path.name in WHOLE_PACKAGE_TESTS | TEST_HELPERS:
+            continue
+        stem = path.stem.removeprefix("test_")
+        if not path.name.startswith("test_") or not any(
+            stem == n or stem.startswith(n + "_") for n in names
+        ):
+            bad.append(path.name)
+    assert not bad, f"name these after the module they test (docs/design.md §9): {bad}"

@@ -85,7 +85,9 @@ def make_agent(algo: str, env: Any, seed: int = 0, checkpoint: str | None = None
     """An agent bound to ``env`` that follows the :class:`~tdhl.agents.base.Agent` protocol."""
     spec = algo_spec(algo)
     if spec.learned:
-        task = getattr(env, "unwrapped", env).task.name
+        from tdhl.envs.core import agent_meta_of
+
+        task = agent_meta_of(env).task
         return spec.policy.load(checkpoint or shipped_policy(algo, task), env)
     if checkpoint is not None:
         raise ValueError(f"--checkpoint applies to learned agents {LEARNED_ALGOS}, not {algo!r}")

@@ -3,7 +3,7 @@
 # Units: metres, kg/m^3, N, N/m, W s^0.5 m^-2 K^-1, micrometres (roughness_um), mm (texture_period_mm).
 # Object names carry the size fields in mm (radius for round shapes), e.g. alu_cylinder_25x60 is
 # radius 25 mm, height 60 mm. Every grasped dimension is 20-70 mm (gripper opens 85 mm) and every
-# object weighs at most 1.0 kg (mass = density * volume; tests/test_catalog.py checks both).
+# object weighs at most 1.0 kg (mass = density * volume; tests/test_sim_catalog.py checks both).
 #
 # Sources of material data
 #   friction   lateral Coulomb mu against the gripper's rubber-like pad. Dry rubber-on-X pair data

@@ -30,6 +30,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from tdhl.features.modalities import FeatureConfig, feature_index
+from tdhl.sensors.grid import PRESSURE_SHAPE, PRESSURE_TAXELS
 from tdhl.sim.robot import PAD_FRICTION
 from tdhl.tasks.base import PROPRIO_DIM, Task, TaskCell, TaskError, TaskSettings
 from tdhl.tasks.registry import make_task
@@ -161,7 +162,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             "estimate": _box(self.task.estimate_dim),
         }
         if raw_pressure:
-            obs["pressure"] = spaces.Box(0.0, OBS_BOUND, shape=(2 * 32 * 32,), dtype=np.float32)
+            obs["pressure"] = spaces.Box(0.0, OBS_BOUND, shape=(PRESSURE_TAXELS,), dtype=np.float32)
         self.observation_space = spaces.Dict(obs)  # type: ignore[assignment]
         self._closed = False
         self._needs_reset = True
@@ -208,7 +209,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         out = {k: v.clip(-OBS_BOUND, OBS_BOUND) for k, v in raw.items()}
         if self.raw_pressure:
             frame = self.task.cell.frame
-            p = np.zeros(2 * 32 * 32) if frame is None else frame.pressure.reshape(-1)
+            p = np.zeros(PRESSURE_TAXELS) if frame is None else frame.pressure.reshape(-1)
             # Noise can push an unloaded taxel below zero; a pressure reading cannot be.
             p = np.clip(np.nan_to_num(p, nan=0.0), 0.0, OBS_BOUND)
             out["pressure"] = p.astype(np.float32)
@@ -254,7 +255,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         if spec is None:
             self.task.reset(episode_seed)
         else:
-            self.task.reset(episode_seed, spec=spec)  # type: ignore[call-arg]
+            self.task.reset(episode_seed, spec=spec)
         self._needs_reset = False
         return self._obs()
 
@@ -281,7 +282,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
 
         cell = self.task.cell
         frame = cell.frame
-        pressure = np.zeros((2, 32, 32)) if frame is None else frame.pressure
+        pressure = np.zeros(PRESSURE_SHAPE) if frame is None else frame.pressure
         label = f"{self.task.name}  t={cell.elapsed_s:5.2f} s  phase={self.task.phase}"
         return compose_frame(render_rgb(cell.world), pressure, label)
 

@@ -27,7 +27,7 @@ without changing the scene: ray hits on the pad's body are skipped (all hits of 
 collected, so the pad never hides what lies beyond it), and for the camera the pad's front face
 is a back face (TinyRenderer culls those) while its back face lies behind the depth window.
 
-Accuracy of PyBullet's rays (3.2.7, measured; see ``tests/test_sensor_reference.py``). Bullet casts
+Accuracy of PyBullet's rays (3.2.7, measured; see ``tests/test_sensors_reference.py``). Bullet casts
 rays against convex shapes (box, sphere, capsule, cylinder, convex mesh) with
 ``btSubsimplexConvexCast``, which stops once within an absolute tolerance sized for metre-scale
 scenes (bullet3 issues #34, #1947, #4464; drake #1712). At the pad's millimetre scale:

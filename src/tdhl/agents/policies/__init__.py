@@ -13,5 +13,6 @@ from tdhl.tasks.base import Task
 
 def tactile_feature(task: Task, obs: dict[str, Any], name: str) -> float | None:
     """One named tactile feature from the observation (None where its modality is off)."""
-    index = feature_index(task.cell.feature_slices, name)
+    cell = task.cell
+    index = feature_index(cell.feature_slices, name, cell.features.config)
     return None if index is None else float(np.asarray(obs["tactile"])[index])
