@@ -238,3 +238,19 @@ def test_every_test_file_names_the_module_it_tests() -> None:
         ):
             bad.append(path.name)
     assert not bad, f"name these after the module they test (docs/design.md §9): {bad}"
+
+
+MAX_CLASS_LINES = 600
+"""A class past this does several jobs (PegInHoleTask was 937 lines before its options moved to
+its skills module)."""
+
+
+def test_no_class_is_longer_than_600_lines() -> None:
+    long = []
+    for name, (path, _) in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ClassDef) and node.end_lineno is not None:
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_CLASS_LINES:
+                    long.append(f"{name}.{node.name}: {n} lines")
+    assert not long, long
