@@ -722,6 +722,18 @@ class Task(ABC):
         self.settings = settings
         self.episode = EpisodeState()
 
+    keeps_own_objects: ClassVar[bool] = False
+    """Whether the level's object set (the ``stress`` objects) does not apply: the task's objects
+    must fit its fixtures (PegInHole's pegs and holes)."""
+
+    def _build_cell(self) -> TaskCell:
+        """The one factory of a task's :class:`TaskCell` (called once by each task's
+        constructor, before it builds its scene on it)."""
+        settings = self.settings
+        if self.keeps_own_objects and settings.object_set is None:
+            settings = dataclasses.replace(settings, object_set=self.default_object_set)
+        return TaskCell(settings, self.default_object_set)
+
     def begin_episode(self, seed: int, phase: str) -> EpisodeState:
         """A new :class:`EpisodeState` for the episode of ``seed``, starting in ``phase``."""
         self.episode = EpisodeState(seed=seed, phase=phase)

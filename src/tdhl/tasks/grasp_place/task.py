@@ -151,7 +151,7 @@ class GraspPlaceTask(Task):
     ) -> None:
         super().__init__(settings or TaskSettings())
         self.config = config or GraspPlaceConfig()
-        self._cell = TaskCell(self.settings, self.default_object_set)
+        self._cell = self._build_cell()
         self.builder = BodyBuilder(self._cell.world)
         self.target = build_target_zone(self._cell.world, (0.5, 0.15))
         self._slope_body: int | None = None

@@ -27,7 +27,6 @@ from tdhl.tasks.base import (
     TIMEOUT,
     SeedStreams,
     Task,
-    TaskCell,
     TaskError,
     TaskSettings,
     Termination,
@@ -93,6 +92,9 @@ class PegInHoleTask(Task):
     options = PEG_OPTIONS
     phases = ("free", "aligned", "contact", "jammed")
     default_object_set = "task:peg_in_hole"
+    keeps_own_objects = True
+    """The stress level's irregular objects fit no hole: it keeps the pegs (and brings the 10 dB
+    noise, strong wind and an obstacle every episode)."""
     estimate_dim = 7
     phase_defaults: ClassVar[dict[str, str]] = {
         "free": "insert_straight",
@@ -121,12 +123,7 @@ class PegInHoleTask(Task):
     ) -> None:
         super().__init__(settings or TaskSettings())
         self.config = config or PegInHoleConfig()
-        # The stress level's irregular objects fit no hole: it keeps the pegs (and brings the
-        # 10 dB noise, strong wind and an obstacle every episode).
-        cell_settings = self.settings
-        if cell_settings.object_set is None:
-            cell_settings = dataclasses.replace(cell_settings, object_set=self.default_object_set)
-        self._cell = TaskCell(cell_settings, self.default_object_set)
+        self._cell = self._build_cell()
         cell = self._cell
         self._pegs: list[_PegKind] = []
         self._fixtures: dict[tuple[str, float], PegHoleFixture] = {}

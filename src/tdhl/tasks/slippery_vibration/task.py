@@ -74,7 +74,6 @@ from tdhl.tasks.base import (
     TIMEOUT,
     SeedStreams,
     Task,
-    TaskCell,
     TaskError,
     TaskSettings,
     Termination,
@@ -153,7 +152,7 @@ class SlipperyVibrationTask(Task):
         super().__init__(settings or TaskSettings())
         self.config = config or SlipperyVibrationConfig()
         cfg = self.config
-        self._cell = TaskCell(self.settings, self.default_object_set)
+        self._cell = self._build_cell()
         cell = self._cell
         # The task object is a ball: the set's first one-part sphere (a ``stress`` level keeps
         # the glass ball — the stress objects are not balls).
