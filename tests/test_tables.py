@@ -184,6 +184,8 @@ def test_every_algo_resolves() -> None:
         for fn in (spec.policy.load, spec.policy.check, spec.policy.compact):
             assert callable(fn)
     assert lookup("fixed:grasp") is ALGOS["fixed:<option>"]
+    assert lookup("sequence:grasp,transport") is ALGOS["sequence:<o1>,<o2>,..."]
+    assert lookup("fixed:<option>") is ALGOS["fixed:<option>"]
     assert lookup("nope") is None
     with pytest.raises(ValueError, match="unknown algo 'nope'; known: tdhl, hlrl"):
         algo_spec("nope")
@@ -212,5 +214,6 @@ def test_the_trainer_and_the_envs_follow_the_kind() -> None:
         assert flat and "slip_loop" not in kwargs
     assert env_for("oracle", "grasp_place") == (False, {})
     assert env_for("fixed:grasp", "grasp_place") == (False, {})
+    assert env_for("sequence:grasp_power_firm,transport", "grasp_place") == (False, {})
     flat, kwargs = env_for("tdhl", "grasp_place")
     assert not flat and set(kwargs) == {"slip_loop"}

@@ -155,6 +155,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         lighting=args.lighting,
         wind_m_s=None if args.wind_m_s is None else tuple(args.wind_m_s),
         surface=args.surface,
+        material_randomization=args.material_randomization,
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
     )
@@ -164,6 +165,29 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
         atomic_write_json(args.out, result)
     _print_result(result, args.json, width=24)
+    return 0
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from tdhl.experiments.calibrate import CalibrationConfig, calibrate, format_table
+
+    config = CalibrationConfig(
+        task=args.task,
+        trials=args.trials,
+        seed=args.seed,
+        objects=args.objects,
+        object_set=args.object_set,
+        disturbance=args.disturbance,
+        timeout_s=args.timeout_s,
+        search_trials=args.search_trials,
+        max_length=args.max_length,
+        beam=args.beam,
+    )
+    result = calibrate(config, workers=args.workers, progress=not args.json, out=args.out)
+    if args.json:
+        print(json.dumps(result, sort_keys=True))
+    else:
+        print(format_table(result))
     return 0
 
 
@@ -194,6 +218,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         disturbance=args.disturbance,
         object_set=args.object_set,
         objects=args.objects,
+        material_randomization=args.material_randomization,
         agent=overrides,
         show_progress=not args.quiet,
     )
@@ -309,10 +334,13 @@ def _task_arg(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", required=True, choices=TASK_NAMES)
 
 
-def _env_args(parser: argparse.ArgumentParser, generalisation: bool = False) -> None:
+def _env_args(
+    parser: argparse.ArgumentParser, generalisation: bool = False, materials: bool = False
+) -> None:
     """The env every command that runs an agent builds, alike in each: ``--task``,
     ``--objects``, ``--object-set``, ``--disturbance`` (the fields of
-    :class:`~tdhl.tasks.base.TaskSettings` of the same names); with ``generalisation`` (what
+    :class:`~tdhl.tasks.base.TaskSettings` of the same names); with ``materials`` (the commands
+    that pass it on: eval, train) ``--material-randomization``; with ``generalisation`` (what
     ``tdhl eval`` varies beyond training) also ``--lighting``, ``--surface``,
     ``--wind-m-s``."""
     _task_arg(parser)
@@ -324,6 +352,13 @@ def _env_args(parser: argparse.ArgumentParser, generalisation: bool = False) -> 
         choices=DISTURBANCE_LEVELS,
         help="disturbance level: sensor noise, wind, obstacle, object set (default: default)",
     )
+    if materials:
+        parser.add_argument(
+            "--material-randomization",
+            action="store_true",
+            help="draw each episode's materials (friction, effusivity, stiffness, damage force, "
+            "roughness, texture period) around the catalog's values",
+        )
     if not generalisation:
         return
     parser.add_argument("--lighting", default="normal", choices=LIGHTINGS)
@@ -410,7 +445,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument(
         "--checkpoint", default=None, help="policy of a learned agent (default: shipped)"
     )
-    _env_args(ev, generalisation=True)
+    _env_args(ev, generalisation=True, materials=True)
     ev.add_argument("--trials", type=_positive_int, default=100, help="episodes (default 100)")
     ev.add_argument("--seed", type=int, default=0, help="base seed of the trials")
     _workers_arg(ev, "parallel worker processes")
@@ -423,6 +458,45 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ev.set_defaults(func=_cmd_eval)
 
+    ca = sub.add_parser(
+        "calibrate",
+        help="a task's calibration table: oracle, scripted (per modality subset, without the "
+        "slip loop), random, every fixed option and the best fixed option sequence found",
+    )
+    _env_args(ca)
+    ca.add_argument("--trials", type=_positive_int, default=100, help="episodes per row")
+    ca.add_argument("--seed", type=int, default=0, help="base seed of every row's trials")
+    _workers_arg(ca, "parallel worker processes")
+    ca.add_argument(
+        "--search-trials",
+        type=_positive_int,
+        default=3,
+        help="episodes per candidate of the sequence search, on their own seeds (default 3)",
+    )
+    ca.add_argument(
+        "--max-length",
+        type=_positive_int,
+        default=3,
+        help="longest option sequence the search tries (default 3)",
+    )
+    ca.add_argument(
+        "--beam",
+        type=_positive_int,
+        default=1,
+        help="sequences the search extends at each length (default 1: greedy); it costs at "
+        "most SEARCH_TRIALS x (start options + (MAX_LENGTH - 1) x BEAM x options) episodes",
+    )
+    ca.add_argument(
+        "--timeout-s",
+        type=float,
+        default=30.0,
+        help="episode time limit, simulated s (default 30, the tasks'; shorter only for "
+        "plumbing checks)",
+    )
+    ca.add_argument("--out", default=None, help="also write the table JSON here")
+    ca.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    ca.set_defaults(func=_cmd_calibrate)
+
     tr = sub.add_parser("train", help="train an agent on a task (checkpoints, curves, resume)")
     tr.add_argument(
         "--algo",
@@ -430,7 +504,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=TRAIN_ALGOS,
         help=", ".join(f"{name} ({ALGOS[name].label})" for name in TRAIN_ALGOS),
     )
-    _env_args(tr)
+    _env_args(tr, materials=True)
     tr.add_argument(
         "--steps",
         type=_positive_int,

@@ -160,7 +160,9 @@ class AlgoSpec:
     """One ``--algo``."""
 
     name: str
-    """The ``--algo`` name; ``fixed:<option>`` stands for every ``fixed:NAME``."""
+    """The ``--algo`` name; a parametrised one stands for every name with its head:
+    ``fixed:<option>`` for every ``fixed:NAME``, ``sequence:<o1>,<o2>,...`` for every
+    ``sequence:A,B,...``."""
     kind: str
     """One of :data:`KINDS`."""
     label: str
@@ -217,6 +219,7 @@ ALGOS: Mapping[str, AlgoSpec] = {
         AlgoSpec("scripted", CALIBRATION, "scripted"),
         AlgoSpec("random", CALIBRATION, "random"),
         AlgoSpec("fixed:<option>", CALIBRATION, "one fixed option"),
+        AlgoSpec("sequence:<o1>,<o2>,...", CALIBRATION, "a fixed sequence of options"),
     )
 }
 """Every algo, learned ones first (the order of every list printed from it)."""
@@ -229,10 +232,17 @@ CALIBRATION_ALGOS: tuple[str, ...] = tuple(n for n, s in ALGOS.items() if not s.
 """The untrained reference agents."""
 
 
+PARAMETRISED: Mapping[str, AlgoSpec] = {
+    n.partition(":")[0]: s for n, s in ALGOS.items() if ":" in n
+}
+"""The head of a parametrised algo (``fixed``, ``sequence``) → its entry."""
+
+
 def lookup(algo: str) -> AlgoSpec | None:
-    """The spec of ``algo`` (``fixed:NAME`` → the ``fixed:<option>`` entry); None if unknown."""
+    """The spec of ``algo`` (``fixed:NAME`` → the ``fixed:<option>`` entry,
+    ``sequence:A,B`` → the ``sequence:<o1>,<o2>,...`` one); None if unknown."""
     head, sep, _ = algo.partition(":")
-    return ALGOS.get(f"{head}:<option>" if sep else algo)
+    return PARAMETRISED.get(head) if sep else ALGOS.get(algo)
 
 
 def algo_spec(algo: str) -> AlgoSpec:

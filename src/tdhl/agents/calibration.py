@@ -7,7 +7,10 @@
   measure how often an inadmissible index is drawn);
 * ``fixed:<option>`` — the same option at every decision where it is admissible, and the phase's
   non-strategic default (e.g. ``transport`` once the object is held) elsewhere. If one such agent
-  solves the task, the high-level decision is not real.
+  solves the task, the high-level decision is not real;
+* ``sequence:<o1>,<o2>,…`` — an open-loop plan: the listed options in that order, then the
+  phase default (see :class:`SequenceAgent` for a listed option that is not admissible when its
+  turn comes). ``tdhl calibrate`` searches for the best such plan (docs/design.md §5.5).
 
 All follow the :class:`~tdhl.agents.base.Agent` protocol; they need the env (``env.unwrapped``
 is a :class:`~tdhl.envs.core.OptionEnv`) because the oracle and the phase defaults live in the
@@ -20,6 +23,7 @@ import importlib
 import json
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +31,7 @@ import numpy as np
 
 from tdhl.agents.algos import CALIBRATION_ALGOS
 from tdhl.envs.core import OptionEnv
-from tdhl.tasks.base import Task, TaskError
+from tdhl.tasks.base import EpisodeState, Task, TaskError
 
 
 def _task_of(env: Any) -> tuple[OptionEnv, Task]:
@@ -121,8 +125,48 @@ class FixedAgent(CalibrationAgent):
         return self.task.phase_defaults[self.task.phase]
 
 
+class SequenceAgent(CalibrationAgent):
+    """``sequence:<o1>,<o2>,…``: the listed options in order, then the phase default.
+
+    At each decision the agent plays the next listed option that is admissible now; a listed
+    option that is not admissible when its turn comes is skipped for good (not waited for). The
+    plan stays open-loop, the same choices whatever happens: waiting for an option's phase would
+    make the agent a phase-conditioned policy, and could hold it on phase defaults for the rest
+    of the episode when that phase never comes. Once the list is used up, every decision is the
+    phase's default (as ``fixed:<option>`` where its option is not admissible). The position in
+    the list restarts with each episode (a new :attr:`Task.episode`), whoever resets the env.
+    """
+
+    def __init__(self, env: Any, options: Sequence[str], seed: int = 0) -> None:
+        super().__init__(env, seed)
+        if not options or any(not o for o in options):
+            raise TaskError(
+                f"a sequence names options separated by commas, got {','.join(options)!r}: "
+                f"sequence:<o1>,<o2>,...; known: {', '.join(self.task.option_names)}"
+            )
+        for option in options:
+            self.task.option_index(option)  # raises naming the known options
+        self.options = tuple(options)
+        self.algo = "sequence:" + ",".join(self.options)
+        self._next = 0
+        self._episode: EpisodeState | None = None
+
+    def choose(self, obs: dict[str, Any]) -> str:
+        if self.task.episode is not self._episode:  # a new episode: the plan starts over
+            self._episode = self.task.episode
+            self._next = 0
+        admissible = self.task.admissible()
+        while self._next < len(self.options):
+            option = self.options[self._next]
+            self._next += 1
+            if admissible[self.task.option_index(option)]:
+                return option
+        return self.task.phase_defaults[self.task.phase]
+
+
 def make_calibration_agent(algo: str, env: Any, seed: int = 0) -> CalibrationAgent:
-    """``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>`` bound to ``env``."""
+    """``oracle`` | ``scripted`` | ``random`` | ``fixed:<option>`` |
+    ``sequence:<o1>,<o2>,…`` bound to ``env``."""
     if algo == "oracle":
         return OracleAgent(env, seed)
     if algo == "scripted":
@@ -131,4 +175,6 @@ def make_calibration_agent(algo: str, env: Any, seed: int = 0) -> CalibrationAge
         return RandomAgent(env, seed)
     if algo.startswith("fixed:"):
         return FixedAgent(env, algo.split(":", 1)[1], seed)
+    if algo.startswith("sequence:"):
+        return SequenceAgent(env, algo.split(":", 1)[1].split(","), seed)
     raise TaskError(f"unknown calibration algo {algo!r}; known: {', '.join(CALIBRATION_ALGOS)}")

@@ -121,6 +121,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         slip_loop: bool = True,
         wind_m_s: tuple[float, float] | list[float] | None = None,
         surface: str = "auto",
+        material_randomization: bool = False,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -150,6 +151,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
             slip_loop=bool(slip_loop),
             wind_m_s=None if wind_m_s is None else tuple(wind_m_s),  # type: ignore[arg-type]
             surface=surface,
+            material_randomization=bool(material_randomization),
             **kwargs,
         )
         self.task: Task = make_task(task, settings)

@@ -62,6 +62,12 @@ class EvalConfig:
     adaptive: bool = True
     """False: the options run without the eq.-7 slip loop and a TDHL-RL agent without its slip
     re-planning rule (the adaptive mechanism switched off at test time)."""
+    material_randomization: bool = False
+    """Each episode's materials drawn around the catalog's (``--material-randomization``; the
+    env setting of the same name)."""
+    modalities: tuple[str, ...] | None = None
+    """Tactile modalities of the env's observation (None: the algo's own, all for the option
+    env); the calibration table's ``scripted[pressure]`` rows."""
 
     def __post_init__(self) -> None:
         if isinstance(self.trials, bool) or not isinstance(self.trials, int) or self.trials < 1:
@@ -86,6 +92,10 @@ def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any
     task = task_entry(config.task)
     flat, extra = env_for(config.algo, config.task, config.checkpoint)
     extra["slip_loop"] = extra.get("slip_loop", True) and config.adaptive
+    if config.modalities is not None:
+        extra["modalities"] = tuple(config.modalities)
+    if config.material_randomization:  # passed only when on, as the env's default is off
+        extra["material_randomization"] = True
     env = gym.make(
         task.env_id(flat),
         **extra,

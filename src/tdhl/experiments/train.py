@@ -96,6 +96,8 @@ class TrainConfig:
     """progress bar on stderr."""
     timeout_s: float = 30.0
     """episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
+    material_randomization: bool = False
+    """draw each episode's materials around the catalog's (the env setting of the same name)."""
 
     def __post_init__(self) -> None:
         if self.algo not in LEARNED_ALGOS:
@@ -138,6 +140,8 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
         kwargs["object_set"] = config.object_set
     if config.objects is not None:
         kwargs["objects"] = config.objects
+    if config.material_randomization:
+        kwargs["material_randomization"] = True
     return kwargs
 
 
@@ -175,6 +179,8 @@ def resume_command(config: TrainConfig) -> str:
         parts += ["--object-set", config.object_set]
     if config.objects is not None:
         parts += ["--objects", config.objects]
+    if config.material_randomization:
+        parts += ["--material-randomization"]
     for key, value in config.agent.items():
         parts += ["--set", f"{key}={json.dumps(value)}"]
     return " ".join(shlex.quote(p) for p in [*parts, "--resume"])

@@ -120,6 +120,12 @@ class TaskSettings:
     """Range of the episodes' mean wind speed (m/s), replacing the level's (a generalisation
     scenario: e.g. 5–7 m/s, beyond the default level's 0–5), within
     :data:`~tdhl.limits.WIND_M_S` (0–25 m/s: a storm beyond); None: the level's."""
+    material_randomization: bool = False
+    """Each episode's object is made of a draw of its catalog materials (friction, effusivity,
+    stiffness, damage force, roughness, texture period around the catalog's values, within the
+    physical ranges: :mod:`tdhl.sim.materials`), so agents learn the physics of a class rather
+    than the catalog's named materials. Drawn from the task's own ``materials`` seed stream, and
+    only when on: off, an episode is exactly what it is without the setting."""
 
     def __post_init__(self) -> None:
         # Every number is checked against its physical range (tdhl.limits says why each) here,

@@ -33,6 +33,7 @@ from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import ObjectSpec
 from tdhl.sim.estimate import PoseEstimator, geometry_class
+from tdhl.sim.materials import material_summary, randomize_spec
 from tdhl.sim.scenes import (
     SLOPE_FRICTION,
     TABLE_TOP_Z_M,
@@ -114,9 +115,10 @@ class GraspPlaceTask(Task):
     default_object_set = "train"
     estimate_dim = 8 + 2 + len(GEOMETRY_CLASSES)
     phase_defaults: ClassVar[dict[str, str]] = {"pick": "grasp_power_medium", "held": "transport"}
-    streams: ClassVar[SeedStreams] = SeedStreams(extra=(("slope", 5),))
+    streams: ClassVar[SeedStreams] = SeedStreams(extra=(("slope", 5), ("materials", 6)))
     """``slope``: the plate's angle and yaw and whether this episode draws it (its own stream,
-    so the others draw as on the flat table)."""
+    so the others draw as on the flat table); ``materials``: the object's material draw
+    (``material_randomization`` only)."""
     terminations: ClassVar[tuple[Termination, ...]] = (
         Termination("force_limit", _crushed),
         Termination("drop", _dropped),
@@ -204,6 +206,8 @@ class GraspPlaceTask(Task):
         self.restore_cell(seed)
         if spec is None:
             spec = cell.specs[int(rng.integers(len(cell.specs)))]
+        if self.settings.material_randomization:  # before the hidden condition, which acts on it
+            spec = randomize_spec(spec, self.streams.rng(seed, "materials"))
         metal = spec.material.material_class == "metal"
         fragile = (not metal) and bool(rng.random() < FRAGILE_PROBABILITY)
         max_force = (
@@ -260,7 +264,7 @@ class GraspPlaceTask(Task):
         mass = float(c.getDynamicsInfo(self._obj.body_id, -1)[0])
         for link in range(c.getNumJoints(self._obj.body_id)):
             mass += float(c.getDynamicsInfo(self._obj.body_id, link)[0])
-        return {
+        truth: dict[str, Any] = {
             "object": self.spec.name,
             "material_class": self.spec.material.material_class,
             "friction": self.spec.material.friction,
@@ -272,6 +276,9 @@ class GraspPlaceTask(Task):
             "target_xy": self.target_xy,
             "geometry": geometry_class(self._obj),
         }
+        if self.settings.material_randomization:  # the drawn, hidden-condition material
+            truth.update(material_summary(self.spec.material))
+        return truth
 
     def estimate(self) -> NDArray[np.float32]:
         est = self.skills.belief.estimate
@@ -439,6 +446,8 @@ class GraspPlaceTask(Task):
             control_ticks=self.metrics_ticks(),
             surface_angle_deg=self.surface_angle_deg,
         )
+        if self.settings.material_randomization:
+            info.update(material_summary(self.spec.material))
         return info
 
     def metrics_ticks(self) -> int:

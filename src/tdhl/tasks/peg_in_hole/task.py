@@ -20,7 +20,8 @@ from tdhl.arrays import Array
 from tdhl.control.kinematics import top_down_pose
 from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
-from tdhl.sim.catalog import ObjectSpec
+from tdhl.sim.catalog import Material, ObjectSpec
+from tdhl.sim.materials import apply_friction, material_summary, randomize_spec
 from tdhl.sim.scenes import TABLE_TOP_Z_M, PegHoleFixture, build_peg_hole
 from tdhl.sim.ur5e import FINGER_TRAVEL_M
 from tdhl.tasks.base import (
@@ -102,8 +103,9 @@ class PegInHoleTask(Task):
         "contact": "retreat",
         "jammed": "retreat",
     }
-    streams: ClassVar[SeedStreams] = SeedStreams(sensors=5, extra=(("grasp", 4),))
-    """The in-hand pose is drawn from its own stream (``grasp``), the sensors from 5."""
+    streams: ClassVar[SeedStreams] = SeedStreams(sensors=5, extra=(("grasp", 4), ("materials", 6)))
+    """The in-hand pose is drawn from its own stream (``grasp``), the sensors from 5, the peg's
+    material draw (``material_randomization`` only) from ``materials``."""
     terminations: ClassVar[tuple[Termination, ...]] = (
         Termination("force_limit", _force_limit),
         Termination("drop", _dropped),
@@ -117,6 +119,8 @@ class PegInHoleTask(Task):
     """Control ticks the sensors run after their reset at the episode start (film lag)."""
 
     skills: PegSkills
+    _material: Material | None = None
+    """The episode's drawn peg material (``material_randomization``); None: the catalog's."""
 
     def __init__(
         self, settings: TaskSettings | None = None, config: PegInHoleConfig | None = None
@@ -200,6 +204,15 @@ class PegInHoleTask(Task):
                 raise TaskError(f"peg {spec.name!r} is not in this task's set ({known})")
             peg = matches[0]
         self._peg = peg
+        self._material = None
+        if self.settings.material_randomization:
+            # The pegs are built once: the draw goes onto the body (its friction; the server is
+            # a fresh one each episode, so nothing of the last draw is left) and to the suite,
+            # before the grasp settles in hand.
+            drawn = randomize_spec(peg.spec, self.streams.rng(seed, "materials"))
+            apply_friction(cell.world.client, peg.obj.body_id, drawn)
+            cell.suite.attach(peg.obj.body_id, drawn)
+            self._material = drawn.material
         half = cfg.hole_half_size_m
         hole = np.asarray(cfg.hole_centre_xy) + rng_scene.uniform(-half, half, 2)
         self.hole_xy = (float(hole[0]), float(hole[1]))
@@ -307,7 +320,7 @@ class PegInHoleTask(Task):
         pose = self._in_hand_truth()
         tip_err = self._tip_error_xy()
         belief = self.skills.belief
-        return {
+        truth: dict[str, Any] = {
             "object": self._peg.spec.name,
             "shape": self._peg.shape,
             "hole_xy": self.hole_xy,
@@ -323,6 +336,9 @@ class PegInHoleTask(Task):
             "insertion_depth_m": self._depth_m(),
             "peak_force_n": self._peak_force_n(),
         }
+        if self._material is not None:  # material_randomization: the peg's drawn material
+            truth.update(material_summary(self._material))
+        return truth
 
     def estimate(self) -> NDArray[np.float32]:
         """[hole x, y, top z (m, world), square, round, uncertainty bound (m), peg length (m)].
@@ -477,6 +493,8 @@ class PegInHoleTask(Task):
             options_run=self.episode.options_run,
             control_ticks=round(self.metrics.time_s / cell.dt_s),
         )
+        if self._material is not None:
+            info.update(material_summary(self._material))
         return info
 
     # -- option outcomes (the template is Task.run_option / Task.flat_tick) ---------------------

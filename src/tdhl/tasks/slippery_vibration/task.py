@@ -69,6 +69,7 @@ from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import ObjectSpec
 from tdhl.sim.estimate import PoseEstimator
+from tdhl.sim.materials import material_summary, randomize_spec
 from tdhl.sim.scenes import TABLE_TOP_Z_M, VibratingPlatform, build_cup, move_cup
 from tdhl.tasks.base import (
     TIMEOUT,
@@ -127,9 +128,10 @@ class SlipperyVibrationTask(Task):
         "carry": "place",
     }
     """A fixed-option agent's fallbacks: the compromise grip, the slip-loop hold, the fast place."""
-    streams = SeedStreams(extra=(("vibration", 3),))
+    streams = SeedStreams(extra=(("vibration", 3), ("materials", 6)))
     """Scene 0 (ball and cup), vision 1 (the ball's and the cup's estimates), wind 2 (drawn at
-    each lift), vibration 3 (the obstacle's number: it stays parked here), sensors 4."""
+    each lift), vibration 3 (the obstacle's number: it stays parked here), sensors 4, materials
+    6 (the glass's draw, ``material_randomization`` only)."""
     terminations = (
         Termination("crush", _crushed),
         Termination("drop", _dropped),
@@ -204,6 +206,11 @@ class SlipperyVibrationTask(Task):
         # steps, or the last episode's vibration would shake this one's settling ball.
         self.platform.set_vibration(0.0, 0.0)
         base = spec or self._base_spec
+        if self.settings.material_randomization:
+            # Before the hidden ball, which scales the drawn stiffness, spreads the drawn damage
+            # force of a solid ball, and replaces μ by its wet-glass draw: the task's decision
+            # (no single safe grip) is built on that μ range, so it stays the task's.
+            base = randomize_spec(base, self.streams.rng(seed, "materials"))
         radius = float(base.parts[0].size[0])
         self.spec, self.condition, vib_phase = draw_ball(cfg, base, rng, vib_rng)
         h = self.condition
@@ -274,7 +281,7 @@ class SlipperyVibrationTask(Task):
         c = self._cell.world.client
         pos, quat = c.getBasePositionAndOrientation(self.ball.body_id)
         h = self.condition
-        return {
+        truth: dict[str, Any] = {
             "object": self.spec.name,
             "variant": h.variant,
             "material_class": self.spec.material.material_class,
@@ -294,6 +301,9 @@ class SlipperyVibrationTask(Task):
             "grip_level": self.skills.belief.grip_level,
             "held_s": self._held_max_s,
         }
+        if self.settings.material_randomization:  # the drawn material of the hidden ball
+            truth.update(material_summary(self.spec.material))
+        return truth
 
     def estimate(self) -> NDArray[np.float32]:
         belief = self.skills.belief
@@ -455,6 +465,8 @@ class SlipperyVibrationTask(Task):
             options_run=self.episode.options_run,
             control_ticks=round(self.metrics.time_s / cell.dt_s),
         )
+        if self.settings.material_randomization:
+            info.update(material_summary(self.spec.material))
         return info
 
     # -- flat control --------------------------------------------------------------------------
