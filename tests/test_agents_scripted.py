@@ -183,3 +183,14 @@ def test_scripted_grasp_place_succeeds_on_90_percent_of_train_objects() -> None:
     assert summary["trials"] == 90
     assert set(summary["per_class"]) == {"metal", "plastic", "rubber"}
     assert summary["success_rate"] >= 0.9, summary["failures"]
+
+
+def test_letting_go_above_the_target_is_a_drop_not_a_placement(env: Any) -> None:
+    """The flat loophole: open the gripper a few cm above the target and let the object fall
+    onto it. The same script placing from 3 mm succeeds (the test above); from 5 cm it is a
+    drop (``ReleaseWatch``)."""
+    seed = _seed_where(env, "pla_cube_50", fragile=False)
+    thrower = ScriptedGraspPlace.from_env(env, ScriptedConfig(place_drop_m=0.05))
+    ep = run_episode(env, thrower, "pla_cube_50", seed)
+    assert not ep["success"], ep
+    assert "dropped" in ep["reason"], ep

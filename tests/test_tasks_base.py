@@ -1,4 +1,5 @@
-"""Strategy adjustment time: slip onset → grip raised by the slip loop, or the option's end."""
+"""tdhl.tasks.base: the strategy adjustment time (slip onset → grip raised by the slip loop, or the
+option's end) and the flat release watch."""
 
 from __future__ import annotations
 
@@ -54,3 +55,35 @@ def test_env_slip_loop_switch_changes_who_responds() -> None:
         finally:
             env.close()
     assert by_grip[True] >= 1 and by_grip[False] == 0
+
+
+def test_release_watch_tells_setting_down_from_letting_fall() -> None:
+    from tdhl.tasks.base import ReleaseWatch
+
+    def run(heights_m: list[float], closed_until: int) -> bool:
+        """A lifted object held (pads touching) at 0.10 m, the gripper opened at tick
+        ``closed_until``, then the object's bottom follows ``heights_m``."""
+        watch = ReleaseWatch()
+        assert not watch.tick(True, True, True, 0.10)
+        dropped = False
+        for i, z in enumerate(heights_m):
+            dropped = watch.tick(True, i < closed_until, False, z) or dropped
+        return dropped
+
+    # Set down: 3 mm of fall after the pads let go.
+    assert not run([0.099, 0.098, 0.097, 0.097], closed_until=0)
+    # Thrown: 5 cm of fall.
+    assert run([0.09, 0.07, 0.05, 0.05], closed_until=0)
+    # Slipping out of a closed grip is the other rule's; it counts once the gripper opens.
+    assert not run([0.09, 0.07], closed_until=5)
+    assert run([0.09, 0.07, 0.05, 0.05], closed_until=2)
+    # Not lifted (pushed along the table): no drop.
+    watch = ReleaseWatch()
+    watch.tick(False, False, True, 0.10)
+    assert not watch.tick(False, False, False, 0.0)
+    # A pad touching again re-arms the watch from the new height.
+    watch = ReleaseWatch()
+    watch.tick(True, True, True, 0.10)
+    watch.tick(True, False, False, 0.095)
+    watch.tick(True, False, True, 0.05)
+    assert not watch.tick(True, False, False, 0.045)

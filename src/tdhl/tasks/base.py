@@ -402,6 +402,44 @@ class SlipResponse:
         }
 
 
+class ReleaseWatch:
+    """Flat episodes: letting go of a lifted object above where it comes to rest is a drop.
+
+    A flat agent places by lowering the object onto its goal and opening; opening the gripper
+    with the object in the air and letting it fall onto the goal is not a placement (without
+    this rule a flat policy can score by throwing). From the last tick a pad touched the
+    object with the gripper open, the object's fall is watched until a pad touches it again:
+    more than :attr:`MAX_FALL_M` is a drop. Option-level episodes place through their skills
+    and keep their own drop rules."""
+
+    MAX_FALL_M = 0.015
+    """Fall after the release that still counts as setting down (m): the place height of the
+    skills and the scripted policy (3-4 mm) plus the estimate's error of the object's height."""
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self._release_z_m: float | None = None
+        self._last_touch_z_m: float | None = None
+
+    def tick(
+        self, lifted: bool, gripper_closed: bool, any_pad_touching: bool, bottom_z_m: float
+    ) -> bool:
+        """One tick; True once the object fell more than :attr:`MAX_FALL_M` after a release."""
+        if any_pad_touching:
+            self._last_touch_z_m = bottom_z_m
+            self._release_z_m = None
+            return False
+        if not lifted or self._last_touch_z_m is None:
+            return False
+        if self._release_z_m is None:
+            if gripper_closed:
+                return False  # the other drop rule (the object slipped out of a closed grip)
+            self._release_z_m = self._last_touch_z_m
+        return self._release_z_m - bottom_z_m > self.MAX_FALL_M
+
+
 _REBUILDING: list[Catalog] = []
 """The catalog of the task being built again while Task._fresh_server runs (parsing it takes
 longer than building the scene)."""

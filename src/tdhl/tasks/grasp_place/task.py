@@ -45,6 +45,7 @@ from tdhl.sim.scenes import (
 )
 from tdhl.tasks.base import (
     TIMEOUT,
+    ReleaseWatch,
     SeedStreams,
     Task,
     TaskCell,
@@ -171,6 +172,7 @@ class GraspPlaceTask(Task):
         self._lifted = False
         self._dropped = False
         self._untouched_ticks = 0
+        self._release = ReleaseWatch()
         self.begin_episode(0, "pick")
         self.skills = GraspSkills(
             self._cell,
@@ -249,6 +251,7 @@ class GraspPlaceTask(Task):
         self._lifted = False
         self._dropped = False
         self._untouched_ticks = 0
+        self._release = ReleaseWatch()
         self.skills.begin(
             self.episode,
             GraspBelief(
@@ -373,6 +376,10 @@ class GraspPlaceTask(Task):
             self._lifted
             and self._untouched_ticks >= self.DROP_TICKS
             and bottom < self._support_z_m + self.DROP_HEIGHT_M
+        ):
+            self._dropped = True
+        if self.episode.flat_ticks and self._release.tick(
+            self._lifted, holding, bool((force > CONTACT_FORCE_N).any()), bottom
         ):
             self._dropped = True
         transporting = self.episode.phase == "held" and touching

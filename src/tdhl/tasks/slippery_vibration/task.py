@@ -73,6 +73,7 @@ from tdhl.sim.materials import material_summary, randomize_spec
 from tdhl.sim.scenes import TABLE_TOP_Z_M, VibratingPlatform, build_cup, move_cup
 from tdhl.tasks.base import (
     TIMEOUT,
+    ReleaseWatch,
     SeedStreams,
     Task,
     TaskError,
@@ -270,7 +271,9 @@ class SlipperyVibrationTask(Task):
         )
         self._lifted = False
         self.dropped = False
-        """Lifted clear, the gripper closed, no pad on it and far below the TCP (_on_tick)."""
+        """Lifted clear, the gripper closed, no pad on it and far below the TCP (_on_tick), or
+        in a flat episode let go above where it comes to rest (:class:`ReleaseWatch`)."""
+        self._release = ReleaseWatch()
         self._exposed = False
         self._max_lift_m = 0.0
         self._held_run_s = 0.0
@@ -378,6 +381,10 @@ class SlipperyVibrationTask(Task):
             and holding
             and not touching
             and float(pos[2]) < tcp_z - self.DROP_BELOW_TCP_M
+        ):
+            self.dropped = True
+        if self.episode.flat_ticks and self._release.tick(
+            self._lifted, holding, bool(np.any(force > CONTACT_FORCE_N)), bottom
         ):
             self.dropped = True
         transporting = self.episode.phase in ("held", "carry") and touching
