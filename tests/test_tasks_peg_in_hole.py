@@ -217,3 +217,36 @@ def test_flat_release_is_a_drop_not_an_insertion() -> None:
         assert ticks <= PegInHoleTask.DROP_TICKS + 10
     finally:
         env.close()
+
+
+@pytest.mark.slow
+def test_a_vision_error_of_three_clearances_needs_a_search() -> None:
+    """The 0.5 mm clearance is a real constraint (a fidelity check the physics must keep): with
+    the hole's estimate 1.5 mm off and no in-hand tilt or offset, a straight insertion does not
+    go in on any of three seeds; a spiral search from the same episode does. (At 1 mm a
+    straight, compliant insertion of the round peg went in on one seed of three when this was
+    written: issue 16's "a 1 mm-offset peg does not enter without a search" is not met yet.)"""
+    from tdhl.tasks.base import TaskSettings
+    from tdhl.tasks.peg_in_hole import PegInHoleConfig, PegInHoleTask
+
+    cfg = PegInHoleConfig(
+        vision_clear_probability=0.0,
+        vision_error_range_m=(0.0015, 0.0015),
+        tilt_max_rad=0.0,
+        offset_max_m=0.0,
+    )
+
+    def first_option(seed: int, option: str) -> tuple[str, bool | None]:
+        task = PegInHoleTask(TaskSettings(disturbance="none"), cfg)
+        try:
+            task.reset(seed)
+            error_m = math.hypot(*task.privileged()["hole_error_xy_m"])
+            assert error_m == pytest.approx(0.0015, abs=4e-4)
+            event = task.run_option(task.option_index(option)).event
+            return event, (task.episode_info()["success"] if task.done() else None)
+        finally:
+            task.close()
+
+    straight = [first_option(seed, "insert_straight")[0] for seed in (3, 4, 5)]
+    assert "seated" not in straight, straight
+    assert first_option(3, "spiral_search") == ("seated", True)
