@@ -197,9 +197,8 @@ class OptionSpec:
     phases: tuple[str, ...]
     """Task phases in which the option is admissible."""
     description: str
-    run: Callable[[Any, Motions], str] | None = field(default=None, compare=False, repr=False)
-    """The skill: (skills, motions) → event. None only while a task still dispatches in its own
-    ``_execute``."""
+    run: Callable[[Any, Motions], str] = field(compare=False, repr=False)
+    """The skill: (skills, motions) → event."""
     r_high: Callable[[Any, str], float] = field(default=no_r_high, compare=False, repr=False)
     """(skills, event) → r_H in [−1, 1] before the task's own outcome rule."""
 
@@ -824,8 +823,6 @@ class Task(ABC):
     def _execute(self, spec: OptionSpec, motions: Motions) -> tuple[str, float]:
         """Run option ``spec`` on :attr:`skills`; (event, r_high). A per-tick check raises
         :class:`OptionAbort` to end the episode."""
-        if spec.run is None:  # pragma: no cover - every option declares its skill
-            raise TaskError(f"option {spec.name!r} of {self.name} has no skill")
         event = spec.run(self.skills, motions)
         return self._after_option(event, spec.r_high(self.skills, event))
 
