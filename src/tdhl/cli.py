@@ -141,6 +141,23 @@ def _cmd_probe(args: argparse.Namespace) -> int:
     return 0
 
 
+def _env_values(args: argparse.Namespace) -> dict[str, Any]:
+    """The env settings :func:`_env_args` parsed, as the keyword arguments of the run configs
+    (``EvalConfig``, ``CalibrationConfig``, ``TrainConfig``, ``record_episode``): what the
+    subcommand took of them."""
+    out: dict[str, Any] = {
+        "objects": args.objects,
+        "object_set": args.object_set,
+        "disturbance": args.disturbance,
+    }
+    for name in ("lighting", "surface", "material_randomization"):
+        if hasattr(args, name):
+            out[name] = getattr(args, name)
+    if hasattr(args, "wind_m_s"):
+        out["wind_m_s"] = None if args.wind_m_s is None else tuple(args.wind_m_s)
+    return out
+
+
 def _cmd_eval(args: argparse.Namespace) -> int:
     from tdhl.experiments.evaluate import EvalConfig, evaluate
 
@@ -149,13 +166,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         task=args.task,
         trials=args.trials,
         seed=args.seed,
-        objects=args.objects,
-        object_set=args.object_set,
-        disturbance=args.disturbance,
-        lighting=args.lighting,
-        wind_m_s=None if args.wind_m_s is None else tuple(args.wind_m_s),
-        surface=args.surface,
-        material_randomization=args.material_randomization,
+        **_env_values(args),
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
     )
@@ -175,9 +186,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
         task=args.task,
         trials=args.trials,
         seed=args.seed,
-        objects=args.objects,
-        object_set=args.object_set,
-        disturbance=args.disturbance,
+        **_env_values(args),
         timeout_s=args.timeout_s,
         search_trials=args.search_trials,
         max_length=args.max_length,
@@ -215,10 +224,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
         resume=args.resume,
-        disturbance=args.disturbance,
-        object_set=args.object_set,
-        objects=args.objects,
-        material_randomization=args.material_randomization,
+        **_env_values(args),
         agent=overrides,
         show_progress=not args.quiet,
     )
@@ -305,9 +311,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
         args.algo,
         args.out,
         seed=args.seed,
-        disturbance=args.disturbance,
-        object_set=args.object_set,
-        objects=args.objects,
+        **_env_values(args),
         fps=args.fps,
     )
     _print_result(result, args.json, width=12)
