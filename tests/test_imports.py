@@ -254,3 +254,24 @@ def test_no_class_is_longer_than_600_lines() -> None:
                 if n > MAX_CLASS_LINES:
                     long.append(f"{name}.{node.name}: {n} lines")
     assert not long, long
+
+
+def test_every_citation_of_the_design_document_resolves() -> None:
+    """``docs/design.md §N.M`` in the code, the tests and the READMEs names a section that
+    exists (the document is the repository's own; nothing points outside it)."""
+    import re
+
+    repo = SRC.parent
+    design = (repo / "docs" / "design.md").read_text(encoding="utf-8")
+    sections = set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)[. ]", design, flags=re.M))
+    assert {"1", "5.1", "9"} <= sections, sorted(sections)
+    cite = re.compile(r"docs/design\.md\s+§\s*(\d+(?:\.\d+)?)")
+    files = [*(repo / "src").rglob("*.py"), *(repo / "tests").glob("*.py")]
+    files += [repo / n for n in ("README.md", "BENCHMARKS.md", "CHANGELOG.md")]
+    bad = []
+    for path in files:
+        text = path.read_text(encoding="utf-8")
+        bad += [f"{path.name}: §{n}" for n in cite.findall(text) if n not in sections]
+        if "../shared" in text and path.name != "test_imports.py":
+            bad.append(f"{path.name}: points at ../shared")
+    assert not bad, bad
