@@ -266,12 +266,13 @@ def test_every_citation_of_the_design_document_resolves() -> None:
     sections = set(re.findall(r"^#{2,3} (\d+(?:\.\d+)?)[. ]", design, flags=re.M))
     assert {"1", "5.1", "9"} <= sections, sorted(sections)
     cite = re.compile(r"docs/design\.md\s+§\s*(\d+(?:\.\d+)?)")
+    OUTSIDE = re.compile(r"\.\./shared")  # a user's clone has no such folder
     files = [*(repo / "src").rglob("*.py"), *(repo / "tests").glob("*.py")]
     files += [repo / n for n in ("README.md", "BENCHMARKS.md", "CHANGELOG.md")]
     bad = []
     for path in files:
         text = path.read_text(encoding="utf-8")
         bad += [f"{path.name}: §{n}" for n in cite.findall(text) if n not in sections]
-        if "../shared" in text and path.name != "test_imports.py":
-            bad.append(f"{path.name}: points at ../shared")
+        if OUTSIDE.search(text):
+            bad.append(f"{path.name}: points at the folder beside the repository")
     assert not bad, bad
