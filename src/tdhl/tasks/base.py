@@ -419,7 +419,7 @@ class ReleaseWatch:
         self.reset()
 
     def reset(self) -> None:
-        self._release_z_m: float | None = None
+        self._released = False
         self._last_touch_z_m: float | None = None
 
     def tick(
@@ -428,15 +428,15 @@ class ReleaseWatch:
         """One tick; True once the object fell more than :attr:`MAX_FALL_M` after a release."""
         if any_pad_touching:
             self._last_touch_z_m = bottom_z_m
-            self._release_z_m = None
+            self._released = False
             return False
         if not lifted or self._last_touch_z_m is None:
             return False
-        if self._release_z_m is None:
+        if not self._released:
             if gripper_closed:
                 return False  # the other drop rule (the object slipped out of a closed grip)
-            self._release_z_m = self._last_touch_z_m
-        return self._release_z_m - bottom_z_m > self.MAX_FALL_M
+            self._released = True
+        return self._last_touch_z_m - bottom_z_m > self.MAX_FALL_M
 
 
 _REBUILDING: list[Catalog] = []
