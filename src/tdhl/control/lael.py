@@ -23,6 +23,12 @@ from tdhl.control.kinematics import lael_kinematics
 from tdhl.control.trajectory import CartesianSegment
 from tdhl.sim.robot import Robot
 
+TOOL_SPEED_LIMIT_M_S = 1.0
+"""The UR5e's tool speed limit (m/s): no segment is planned faster."""
+TOOL_ACCEL_LIMIT_M_S2 = 3.0
+"""The largest tool acceleration a segment is planned with (m/s²): what a real UR5e program
+uses for fast moves (the controller's default is 1.2 m/s²)."""
+
 
 @dataclass(frozen=True)
 class LaelConfig:
@@ -89,8 +95,16 @@ class CartesianController:
         self.last_ik_error_m = 0.0
 
     # -- targets -------------------------------------------------------------------------------
-    def move_to(self, pose_world: Array, max_speed_m_s: float | None = None) -> float:
-        """Start a straight-line move of the TCP to ``pose_world``; returns its duration (s)."""
+    def move_to(
+        self,
+        pose_world: Array,
+        max_speed_m_s: float | None = None,
+        max_accel_m_s2: float | None = None,
+    ) -> float:
+        """Start a straight-line move of the TCP to ``pose_world``; returns its duration (s).
+
+        ``max_speed_m_s`` / ``max_accel_m_s2`` default to the config's and are capped at the
+        arm's :data:`TOOL_SPEED_LIMIT_M_S` / :data:`TOOL_ACCEL_LIMIT_M_S2`."""
         goal = np.asarray(pose_world, dtype=float)
         if goal.shape != (4, 4) or not np.all(np.isfinite(goal)):
             raise ValueError(f"target pose must be a finite 4x4 matrix, got {goal!r}")
@@ -101,8 +115,8 @@ class CartesianController:
         self._segment = CartesianSegment.plan(
             start,
             goal,
-            max_speed_m_s=max_speed_m_s or self.config.max_speed_m_s,
-            max_accel_m_s2=self.config.max_accel_m_s2,
+            max_speed_m_s=min(max_speed_m_s or self.config.max_speed_m_s, TOOL_SPEED_LIMIT_M_S),
+            max_accel_m_s2=min(max_accel_m_s2 or self.config.max_accel_m_s2, TOOL_ACCEL_LIMIT_M_S2),
             max_angular_speed_rad_s=self.config.max_angular_speed_rad_s,
         )
         self._t_seg = 0.0

@@ -1090,10 +1090,12 @@ class Motions:
         timeout_s: float = 6.0,
         tol_m: float = 2e-3,
         until: Callable[[], bool] | None = None,
+        accel_m_s2: float | None = None,
     ) -> bool:
-        """Move the TCP along a straight segment; True once there (or once ``until()``)."""
+        """Move the TCP along a straight segment at up to ``speed_m_s`` and ``accel_m_s2`` (None:
+        the LAEL's default); True once there (or once ``until()``)."""
         ctrl = self.cell.controller
-        ctrl.move_to(pose, speed_m_s)
+        ctrl.move_to(pose, speed_m_s, accel_m_s2)
         for _ in range(max(1, int(timeout_s / ctrl.dt_s))):
             self.tick()
             if until is not None and until():
