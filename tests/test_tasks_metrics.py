@@ -80,11 +80,16 @@ def test_recorder_rejects_non_finite_input(tau: np.ndarray, qd: np.ndarray) -> N
 def test_eq6_weights_and_slip_penalty() -> None:
     assert (GRASP_WEIGHTS.high, GRASP_WEIGHTS.low, GRASP_WEIGHTS.state) == (0.5, 0.3, 0.2)
     assert (ASSEMBLY_WEIGHTS.high, ASSEMBLY_WEIGHTS.low, ASSEMBLY_WEIGHTS.state) == (0.4, 0.4, 0.2)
-    r = multi_level_reward(1.0, -0.5, 2.0, slip_n=0.1, weights=GRASP_WEIGHTS)
+    assert GRASP_WEIGHTS.slip_excess_n(0.1) == 0.0
+    assert GRASP_WEIGHTS.slip_excess_n(1.2) == pytest.approx(1.2 - 0.2)
+    r = multi_level_reward(1.0, -0.5, 2.0, GRASP_WEIGHTS.slip_excess_n(0.1), GRASP_WEIGHTS)
     assert r.total == pytest.approx(0.5 * 1.0 + 0.3 * -0.5 + 0.2 * 2.0) and r.slip == 0.0
-    slipping = multi_level_reward(1.0, -0.5, 2.0, slip_n=1.2, weights=GRASP_WEIGHTS)
-    assert slipping.slip == pytest.approx(1.0 * (1.2 - 0.2))
+    # the excess is taken as given: tau is subtracted once, by slip_excess_n, not again here
+    slipping = multi_level_reward(1.0, -0.5, 2.0, slip_excess_n=1.0, weights=GRASP_WEIGHTS)
+    assert slipping.slip == pytest.approx(1.0)
     assert slipping.total == pytest.approx(r.total - 1.0)
+    with pytest.raises(ValueError, match="slip_excess_n"):
+        multi_level_reward(1.0, 0.0, 0.0, -0.1, GRASP_WEIGHTS)
     with pytest.raises(ValueError, match="sum to 1"):
         RewardWeights(0.5, 0.5, 0.5)
     with pytest.raises(ValueError, match="slip_penalty"):

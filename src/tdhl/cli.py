@@ -160,6 +160,7 @@ def _env_values(args: argparse.Namespace) -> dict[str, Any]:
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     from tdhl.experiments.evaluate import EvalConfig, evaluate
+    from tdhl.features.modalities import normalize_modalities
 
     config = EvalConfig(
         algo=args.algo,
@@ -169,6 +170,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         **_env_values(args),
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
+        modalities=None if args.modalities is None else normalize_modalities(args.modalities),
     )
     result = evaluate(config, workers=args.workers, progress=not args.json)
     if args.out:
@@ -458,6 +460,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="options without the slip loop, TDHL-RL without slip re-planning",
     )
+    ev.add_argument(
+        "--modalities",
+        default=None,
+        help="tactile modalities the agent observes, comma-separated (pressure, texture, "
+        "temperature; default: the algo's own), e.g. --modalities pressure",
+    )
     ev.add_argument("--out", default=None, help="also write the result JSON here")
     ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ev.set_defaults(func=_cmd_eval)
@@ -474,8 +482,8 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument(
         "--search-trials",
         type=_positive_int,
-        default=3,
-        help="episodes per candidate of the sequence search, on their own seeds (default 3)",
+        default=5,
+        help="episodes per candidate of the sequence search, on their own seeds (default 5)",
     )
     ca.add_argument(
         "--max-length",
@@ -486,15 +494,15 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument(
         "--beam",
         type=_positive_int,
-        default=1,
-        help="sequences the search extends at each length (default 1: greedy); it costs at "
+        default=2,
+        help="sequences the search extends at each length (default 2; 1: greedy); it costs at "
         "most SEARCH_TRIALS x (start options + (MAX_LENGTH - 1) x BEAM x options) episodes",
     )
     ca.add_argument(
         "--timeout-s",
         type=float,
-        default=30.0,
-        help="episode time limit, simulated s (default 30, the tasks'; shorter only for "
+        default=None,
+        help="episode time limit, simulated s (default: the task's own; shorter only for "
         "plumbing checks)",
     )
     ca.add_argument("--out", default=None, help="also write the table JSON here")

@@ -115,7 +115,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         noise_snr_db: float | str | None = "auto",
         modalities: tuple[str, ...] | list[str] | None = None,
         lighting: str | float = "normal",
-        timeout_s: float = 30.0,
+        timeout_s: float | None = None,
         render_mode: str | None = None,
         raw_pressure: bool = False,
         slip_loop: bool = True,
@@ -378,7 +378,7 @@ class FlatEnv(_TdhlEnv):
         r_low, r_state = self.task.flat_tick(a.clip(-1.0, 1.0))
         weights = self.task.reward_weights
         slip = self.task.cell.frame.slip if self.task.cell.frame is not None else 0.0
-        terms = multi_level_reward(0.0, r_low, r_state, float(slip), weights)
+        terms = multi_level_reward(0.0, r_low, r_state, weights.slip_excess_n(float(slip)), weights)
         terminated, truncated = self._ended()
         info: dict[str, Any] = {"low_level_steps": 1}
         self._end_info(info)

@@ -22,8 +22,10 @@ depth extends the ``beam`` best sequences so far by every option. Candidates are
 the winner is not chosen on the episodes it is then measured on), ranked by success rate, then
 mean episode time, then length. The search stops at ``max_length`` or at the first depth whose
 best candidate does not beat the best so far. It costs at most
-``search_trials × (n_start + (max_length − 1) × beam × n_options)`` episodes (PegInHole with the
-defaults 3, 3, 1: 3 × (4 + 2 × 6) = 48); the winner is then evaluated on the full ``trials``.
+``search_trials × (n_start + (max_length − 1) × beam × n_options)`` episodes (a task with 4 start
+options and 6 in all, with the defaults 5, 3, 2: 5 × (4 + 2 × 2 × 6) = 140); the winner is then
+evaluated on the full ``trials``. The defaults were a greedy 3-episode search until issue 16: on
+PegInHole it missed the two-option plan that solved the task (BENCHMARKS).
 """
 
 from __future__ import annotations
@@ -63,13 +65,14 @@ class CalibrationConfig:
     objects: str | None = None
     object_set: str | None = None
     disturbance: str = "default"
-    timeout_s: float = 30.0
-    """Episode time limit (simulated s; shorter only for plumbing checks)."""
-    search_trials: int = 3
+    timeout_s: float | None = None
+    """Episode time limit (simulated s; None: the task's own; shorter only for plumbing
+    checks)."""
+    search_trials: int = 5
     """Episodes per candidate sequence in the search."""
     max_length: int = 3
     """Longest option sequence the search tries."""
-    beam: int = 1
+    beam: int = 2
     """Sequences kept at each depth of the search (1: greedy)."""
 
     def __post_init__(self) -> None:

@@ -52,7 +52,7 @@ class EvalConfig:
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""
     checkpoint: str | None = None
     """Policy file of a learned agent (default: the shipped one)."""
-    timeout_s: float = 30.0
+    timeout_s: float | None = None
     """Episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
     wind_m_s: tuple[float, float] | None = None
     """Mean wind speed range (m/s) replacing the level's (generalisation over wind levels)."""
@@ -78,7 +78,8 @@ class EvalConfig:
         check_snr_db("EvalConfig.noise_snr_db", self.noise_snr_db, auto=True)
         if self.wind_m_s is not None:
             check_speed_range("EvalConfig.wind_m_s", self.wind_m_s, WIND_M_S)
-        TIMEOUT_S.check("EvalConfig.timeout_s", self.timeout_s)
+        if self.timeout_s is not None:
+            TIMEOUT_S.check("EvalConfig.timeout_s", self.timeout_s)
 
 
 def run_trials(config: EvalConfig, indices: Sequence[int]) -> list[dict[str, Any]]:

@@ -82,8 +82,8 @@ class Preset:
     slope_trials: int = 0
     """GraspPlace episodes per main row with the object on a 5–15° slope in every episode that
     allows it (the default level trains on an even mix of table and slope)."""
-    timeout_s: float = 30.0
-    """episode time limit; shorter only in the plumbing check."""
+    timeout_s: float | None = None
+    """episode time limit (None: each task's own); shorter only in the plumbing check."""
     option_overrides: tuple[tuple[str, Any], ...] = ()
     """TDHL/HL-RL config overrides applied to every such row (small batches for small budgets)."""
     flat_overrides: tuple[tuple[str, Any], ...] = ()
@@ -222,7 +222,7 @@ class TrainCell:
     seed: int
     steps: int
     overrides: tuple[tuple[str, Any], ...]
-    timeout_s: float
+    timeout_s: float | None
 
     @property
     def key(self) -> str:
@@ -245,7 +245,7 @@ class EvalCell:
     """``default`` | ``stress`` | ``unseen`` | ``wind`` | ``slope``."""
     trials: int
     group: str
-    timeout_s: float
+    timeout_s: float | None
     train_key: str | None = None
     checkpoint: str | None = None
     """a shipped policy, relative to ``tdhl/assets/policies/`` (demo preset)."""

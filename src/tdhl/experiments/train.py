@@ -94,7 +94,7 @@ class TrainConfig:
     """agent hyper-parameter overrides (``TDHLConfig`` fields)."""
     show_progress: bool = True
     """progress bar on stderr."""
-    timeout_s: float = 30.0
+    timeout_s: float | None = None
     """episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
     material_randomization: bool = False
     """draw each episode's materials around the catalog's (the env setting of the same name)."""
@@ -134,7 +134,7 @@ def json_cell(value: Any) -> Any:
 
 def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
     kwargs: dict[str, Any] = {"disturbance": config.disturbance, "slip_loop": adaptive}
-    if config.timeout_s != 30.0:
+    if config.timeout_s is not None:
         kwargs["timeout_s"] = config.timeout_s
     if config.object_set is not None:
         kwargs["object_set"] = config.object_set

@@ -68,7 +68,7 @@ class TuneGrid:
     """validation episodes per trial."""
     seeds: tuple[int, ...] = (0,)
     """training seeds per combination."""
-    timeout_s: float = 30.0
+    timeout_s: float | None = None
     """episode time limit (simulated s)."""
 
     def combinations(self) -> list[dict[str, Any]]:
@@ -112,7 +112,7 @@ def load_grid(path: str | Path, algo: str) -> TuneGrid:
             steps=int(data.get("steps", 20_000)),
             eval_trials=int(data.get("eval_trials", 10)),
             seeds=tuple(int(s) for s in data.get("seeds", [0])),
-            timeout_s=float(data.get("timeout_s", 30.0)),
+            timeout_s=None if data.get("timeout_s") is None else float(data["timeout_s"]),
         )
     except (TypeError, ValueError) as exc:
         raise ValueError(

@@ -106,8 +106,9 @@ class TaskSettings:
     modalities: tuple[str, ...] = MODALITIES
     """Tactile modalities the features include (subset of pressure, texture, temperature); one
     name as a plain string (``"pressure"``) or comma-separated names are accepted too."""
-    timeout_s: float = 30.0
-    """Episode time limit (simulated s), within :data:`~tdhl.limits.TIMEOUT_S` (0.1–30 s)."""
+    timeout_s: float | None = None
+    """Episode time limit (simulated s), within :data:`~tdhl.limits.TIMEOUT_S` (0.1–30 s);
+    None: the task's own (:attr:`Task.default_timeout_s`)."""
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
@@ -139,7 +140,8 @@ class TaskSettings:
                 object.__setattr__(
                     self, "wind_m_s", check_speed_range("wind_m_s", self.wind_m_s, WIND_M_S)
                 )
-            TIMEOUT_S.check("timeout_s", self.timeout_s)
+            if self.timeout_s is not None:
+                TIMEOUT_S.check("timeout_s", self.timeout_s)
         except ValueError as exc:
             raise TaskError(str(exc)) from None
         try:
@@ -282,6 +284,9 @@ def _timed_out(task: Task) -> str | None:
 
 TIMEOUT = Termination("timeout", _timed_out, event="timeout")
 """The episode's time limit (``TaskSettings.timeout_s``) ran out."""
+
+DEFAULT_TIMEOUT_S = 30.0
+"""A task's episode time limit unless it sets its own (:attr:`Task.default_timeout_s`)."""
 
 
 def unstable(bodies: Callable[[Any], tuple[int, ...]], every_ticks: int = 10) -> Termination:
@@ -575,8 +580,13 @@ class TaskCell:
         return self.world.time_s - self.t0_s
 
     @property
+    def timeout_s(self) -> float:
+        """The episode's time limit (s): the settings' (the task fills in its own default)."""
+        return self.settings.timeout_s or DEFAULT_TIMEOUT_S
+
+    @property
     def timed_out(self) -> bool:
-        return self.elapsed_s >= self.settings.timeout_s
+        return self.elapsed_s >= self.timeout_s
 
     # -- grip ----------------------------------------------------------------------------------
     def grip(self, force_n: float, cap_n: float | None = None, speed_m_s: float = 0.08) -> None:
@@ -697,7 +707,7 @@ class TaskCell:
                     self.robot.commanded_grip_force_n / 100.0
                     if self.robot.gripper_closing
                     else 0.0,
-                    min(self.elapsed_s / self.settings.timeout_s, 1.0),
+                    min(self.elapsed_s / self.timeout_s, 1.0),
                 ],
             ]
         )
@@ -761,9 +771,20 @@ class Task(ABC):
     terminations: ClassVar[tuple[Termination, ...]] = ()
     """The early ends :meth:`_check` tries, in order (force limit, drop, timeout, ...)."""
 
+    default_timeout_s: ClassVar[float] = DEFAULT_TIMEOUT_S
+    """The task's episode time limit (simulated s) when ``TaskSettings.timeout_s`` is None: part
+    of the task's design (what retries and regrasps may cost)."""
+
     def __init__(self, settings: TaskSettings) -> None:
+        if settings.timeout_s is None:  # the task's own budget, seen by the cell and the task
+            settings = dataclasses.replace(settings, timeout_s=self.default_timeout_s)
         self.settings = settings
         self.episode = EpisodeState()
+
+    @property
+    def timeout_s(self) -> float:
+        """This task's episode time limit (s)."""
+        return self.settings.timeout_s or self.default_timeout_s
 
     keeps_own_objects: ClassVar[bool] = False
     """Whether the level's object set (the ``stress`` objects) does not apply: the task's objects

@@ -8,7 +8,10 @@ change them during training.
 
 The paper writes the slip term as λ·|δ − τ|. Below the threshold τ nothing slips; penalising
 that distance too would only add a constant to the return of a slip-free grasp, so the penalty
-here is applied above τ only: λ·max(0, δ − τ).
+here is applied above τ only: λ·max(0, δ − τ). :func:`multi_level_reward` takes that excess
+(δ − τ)⁺, not δ: an option's outcome already averages the excess over its ticks (δ above the
+slip loop's τ), and a flat tick forms it with :meth:`RewardWeights.slip_excess_n` — so τ is
+subtracted once (until issue 16 the option path subtracted it twice).
 """
 
 from __future__ import annotations
@@ -42,6 +45,10 @@ class RewardWeights:
         if not math.isclose(total, 1.0, abs_tol=1e-9):
             raise ValueError(f"RewardWeights high + low + state must sum to 1, got {total}")
 
+    def slip_excess_n(self, slip_n: float) -> float:
+        """(δ − τ)⁺: how far a slip degree ``slip_n`` (N) is above the threshold τ."""
+        return max(0.0, slip_n - self.slip_threshold_n)
+
 
 GRASP_WEIGHTS = RewardWeights(0.5, 0.3, 0.2)
 """Weights for grasp-and-place and the slippery-ball task (paper §3.3.2)."""
@@ -61,12 +68,15 @@ class RewardTerms(NamedTuple):
 
 
 def multi_level_reward(
-    r_high: float, r_low: float, r_state: float, slip_n: float, weights: RewardWeights
+    r_high: float, r_low: float, r_state: float, slip_excess_n: float, weights: RewardWeights
 ) -> RewardTerms:
-    """Eq. 6 with the slip penalty; every input must be finite."""
-    values = (r_high, r_low, r_state, slip_n)
+    """Eq. 6 with the slip penalty λ·``slip_excess_n``, where ``slip_excess_n`` is the slip
+    degree's excess over τ, (δ − τ)⁺ (N, >= 0); every input must be finite."""
+    values = (r_high, r_low, r_state, slip_excess_n)
     if not all(math.isfinite(v) for v in values):
         raise ValueError(f"reward terms must be finite, got {values}")
-    slip = weights.slip_penalty * max(0.0, slip_n - weights.slip_threshold_n)
+    if slip_excess_n < 0:
+        raise ValueError(f"slip_excess_n is (delta - tau)+ and must be >= 0, got {slip_excess_n}")
+    slip = weights.slip_penalty * slip_excess_n
     total = weights.high * r_high + weights.low * r_low + weights.state * r_state - slip
     return RewardTerms(total=total, high=r_high, low=r_low, state=r_state, slip=slip)

@@ -436,7 +436,7 @@ class GraspPlaceTask(Task):
                 reasons.append("not at rest")
             if cell.peak_pad_force_n >= self.condition.max_force_n:
                 reasons.append(f"crushed: peak force {cell.peak_pad_force_n:.1f} N")
-            if cell.elapsed_s > self.settings.timeout_s:
+            if cell.elapsed_s > self.timeout_s:
                 reasons.append("timeout")
         success = not reasons
         reason = "; ".join(reasons) or "ok"

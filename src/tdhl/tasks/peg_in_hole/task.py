@@ -472,7 +472,7 @@ class PegInHoleTask(Task):
                 reasons.append(f"force limit: {peak:.1f} N")
             if self._dropped:
                 reasons.append("dropped")
-            if cell.elapsed_s > self.settings.timeout_s:
+            if cell.elapsed_s > self.timeout_s:
                 reasons.append("timeout")
         success = not reasons
         reason = "; ".join(reasons) or "ok"

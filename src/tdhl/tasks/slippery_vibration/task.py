@@ -453,7 +453,7 @@ class SlipperyVibrationTask(Task):
             crushed = _crushed(self)
             if crushed is not None:
                 reasons.append(crushed)
-            if cell.elapsed_s > self.settings.timeout_s:
+            if cell.elapsed_s > self.timeout_s:
                 reasons.append("timeout")
         success = not reasons
         reason = "; ".join(reasons) or "ok"
