@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pybullet
 import pytest
 
 from tdhl.sim.bodies import BodyBuilder
@@ -110,3 +111,69 @@ def test_levels() -> None:
         scenario("hurricane")
     with pytest.raises(ValueError, match="speed_range"):
         WindConfig(speed_range_m_s=(5.0, 1.0))
+
+
+def _ball_and_held_only_wind(world: World, on_robot: bool) -> tuple[int, Wind]:
+    """A light ball on the table, or on a slab registered as the world's ``robot`` (so it
+    touches the robot), under a steady 10 m/s wind along +x that blows on held bodies only."""
+    build_table(world)
+    spec = load_catalog().get("pp_sphere_30")
+    support_z = TABLE_TOP_Z_M
+    if on_robot:
+        c = world.client
+        half = [0.05, 0.05, 0.005]
+        slab = c.createMultiBody(
+            0.0,
+            c.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half),
+            -1,
+            basePosition=[0.5, 0.0, TABLE_TOP_Z_M + 0.005],
+        )
+        world.add_body(Wind.ROBOT_BODY, slab)
+        support_z = TABLE_TOP_Z_M + 0.01
+    obj = BodyBuilder(world).spawn_resting(spec, (0.5, 0.0), 0.0, support_z)
+    config = WindConfig(speed_range_m_s=(10.0, 10.0), direction_drift_rad_s=0.0, held_only=True)
+    wind = Wind(world, np.random.default_rng(0), config)
+    wind.reset()
+    wind.direction_rad = 0.0
+    wind.expose(obj.body_id)
+    return obj.body_id, wind
+
+
+@pytest.mark.parametrize("on_robot", [False, True])
+def test_held_only_wind_spares_resting_objects_and_blows_on_held_ones(
+    world: World, on_robot: bool
+) -> None:
+    body, _ = _ball_and_held_only_wind(world, on_robot)
+    world.step(300)
+    x = world.client.getBasePositionAndOrientation(body)[0][0]
+    if on_robot:  # touching the robot: the same drag as an unconditional wind, downwind
+        assert x > 0.5 + 0.003
+    else:  # resting on the table: no drag at all
+        assert abs(x - 0.5) < 1e-4
+
+
+def test_stress_is_fair_the_object_stays_until_the_robot_acts() -> None:
+    """In ``stress`` (strong gusts, a 40 N obstacle every episode) nothing moves a GraspPlace
+    object off its spot while the robot holds still for 8 s: the wind blows on held objects only
+    and the obstacle's crossing keeps clear of the object's start and the target (issue 16: the
+    oracle's stress failures must be decisions, not fate)."""
+    from tdhl.tasks.base import TaskSettings
+    from tdhl.tasks.registry import make_task
+
+    assert scenario("stress").disturbance.wind.held_only  # type: ignore[union-attr]
+    task = make_task("grasp_place", TaskSettings(disturbance="stress"))
+    cell = task.cell
+    fixed = {"robot", "table", "obstacle"}
+    moved = []
+    for seed in range(4):
+        task.reset(seed)
+        names = [n for n in cell.world._bodies if n not in fixed]
+        ids = [cell.world.body(n) for n in names]
+        start = [np.asarray(cell.world.client.getBasePositionAndOrientation(b)[0]) for b in ids]
+        assert cell.obstacle is not None and cell.obstacle.start_s < cell.world.time_s + 8.0
+        for _ in range(800):  # 8 s of control ticks with the arm holding its pose
+            cell.tick()
+        for name, b, p0 in zip(names, ids, start, strict=True):
+            p = np.asarray(cell.world.client.getBasePositionAndOrientation(b)[0])
+            moved.append((seed, name, float(np.linalg.norm(p[:2] - p0[:2]))))
+    assert max(m for _, _, m in moved) < 0.01, moved

@@ -59,7 +59,7 @@ def test_the_cli_literals_equal_their_tables() -> None:
     from tdhl.tasks.base import LIGHTING_FACTORS, SURFACES
 
     assert cli.DISTURBANCE_LEVELS == LEVELS
-    assert cli.LIGHTINGS == tuple(LIGHTING_FACTORS)
+    assert cli.LIGHTINGS == ("auto", *LIGHTING_FACTORS)
     assert cli.SURFACES == SURFACES
     assert sorted(cli.PRESET_NAMES) == sorted(PRESETS)  # the CLI lists demo second
     assert cli.TRAIN_ALGOS == LEARNED_ALGOS

@@ -327,7 +327,7 @@ TRAIN_ALGOS = LEARNED_ALGOS
 # not); tests/test_tables.py pins each to its table.
 DISTURBANCE_LEVELS = ("none", "default", "stress")
 """``tdhl.tasks.scenarios.LEVELS``."""
-LIGHTINGS = ("normal", "dim", "dark")
+LIGHTINGS = ("auto", "normal", "dim", "dark")
 """The keys of ``tdhl.tasks.base.LIGHTING_FACTORS``."""
 SURFACES = ("auto", "flat", "slope")
 """``tdhl.tasks.base.SURFACES``."""
@@ -367,7 +367,12 @@ def _env_args(
         )
     if not generalisation:
         return
-    parser.add_argument("--lighting", default="normal", choices=LIGHTINGS)
+    parser.add_argument(
+        "--lighting",
+        default="auto",
+        choices=LIGHTINGS,
+        help="the pose estimate's lighting (default auto: the level's, dim in stress)",
+    )
     parser.add_argument(
         "--surface",
         default="auto",

@@ -114,7 +114,7 @@ class _TdhlEnv(gym.Env[ObsDict, Any]):
         disturbance: str | dict[str, Any] = "default",
         noise_snr_db: float | str | None = "auto",
         modalities: tuple[str, ...] | list[str] | None = None,
-        lighting: str | float = "normal",
+        lighting: str | float = "auto",
         timeout_s: float | None = None,
         render_mode: str | None = None,
         raw_pressure: bool = False,

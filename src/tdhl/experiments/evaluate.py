@@ -46,7 +46,7 @@ class EvalConfig:
     """Catalog tag of the objects (``--object-set``)."""
     disturbance: str = "default"
     """``none`` | ``default`` | ``stress``."""
-    lighting: str = "normal"
+    lighting: str = "auto"
     """``normal`` | ``dim`` | ``dark``."""
     noise_snr_db: float | str | None = "auto"
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""

@@ -5,6 +5,13 @@ Wind is aerodynamic drag on the exposed objects, F = ½·ρ·C_d·A·|v|·v with
 relative to the object, A the object's area projected normal to the wind. The wind speed follows
 an Ornstein–Uhlenbeck process (gusts) around a mean drawn per episode from the configured range,
 and the direction drifts slowly. Everything draws from the ``numpy.random.Generator`` passed in.
+
+A wind may blow on held objects only (:attr:`WindConfig.held_only`, the ``stress`` level): the
+drag then acts on an exposed body while it touches the robot (held, or pressed into a fixture),
+never on one resting on the table — the workpieces wait in a sheltered tray and the gusts come
+across the transport path. Without it, a 10 m/s wind blew light objects off the table before any
+agent could act (the privileged oracle reached 51 % in stress, BENCHMARKS): failure by fate, not
+by decision (issue 16).
 """
 
 from __future__ import annotations
@@ -51,6 +58,8 @@ class WindConfig:
     """Standard deviation rate of the direction's random walk (rad/√s)."""
     drag_coefficient: float = DRAG_COEFFICIENT
     """C_d of the exposed objects."""
+    held_only: bool = False
+    """Blow only on exposed bodies that touch the robot (see the module docstring)."""
 
     def __post_init__(self) -> None:
         # Physical ranges (see GUST_SIGMA_M_S ... and tdhl.limits.WIND_M_S for the reasons).
@@ -62,7 +71,8 @@ class WindConfig:
 
 
 DEFAULT_WIND = WindConfig()
-STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0))
+STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0), gust_sigma_m_s=2.5, held_only=True)
+"""Stress: strong gusty wind (7–10 m/s mean, σ 2.5 m/s gusts) on whatever the robot holds."""
 
 
 class Wind:
@@ -109,6 +119,18 @@ class Wind:
         self.enabled = False
         self.world.remove_hook(self.name)
 
+    ROBOT_BODY = "robot"
+    """The world's name of the body whose touch makes an object "held" (:attr:`held_only`)."""
+
+    def _blows_on(self, body_id: int) -> bool:
+        if not self.config.held_only:
+            return True
+        try:
+            robot = self.world.body(self.ROBOT_BODY)
+        except KeyError:  # a world without a robot holds nothing
+            return False
+        return len(self.world.client.getContactPoints(bodyA=body_id, bodyB=robot)) > 0
+
     def expose(self, body_id: int) -> None:
         """Register a body as exposed to the wind (its AABB fixes its frontal area)."""
         c = self.world.client
@@ -118,6 +140,7 @@ class Wind:
             lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
         self._bodies[body_id] = hi - lo
         self._forces = []
+        self._steps_left = 0  # the new body's drag from the next step on
 
     def drag_force_n(self, body_id: int) -> Array:
         """Drag on ``body_id`` now: ½ρC_dA|v_rel|v_rel (N, world frame)."""
@@ -158,9 +181,9 @@ class Wind:
 
     def _apply(self, world: World) -> None:
         c = world.client
-        if self._steps_left <= 0 or len(self._forces) != len(self._bodies):
+        if self._steps_left <= 0:
             self._advance(world.dt_s * self.UPDATE_EVERY_STEPS)
-            self._forces = [(b, self._drag(b)) for b in self._bodies]
+            self._forces = [(b, self._drag(b)) for b in self._bodies if self._blows_on(b)]
             self._steps_left = self.UPDATE_EVERY_STEPS
         self._steps_left -= 1
         for body_id, force in self._forces:
@@ -199,8 +222,11 @@ class ObstacleConfig:
 DEFAULT_OBSTACLE = ObstacleConfig(probability=0.5, clear_radius_m=0.08, max_push_force_n=20.0)
 """Default level: half the episodes see a crossing, which keeps 8 cm from the given points (the
 tasks pass the object's start and the target) and pushes with at most 20 N."""
-STRESS_OBSTACLE = ObstacleConfig()
-"""Stress level: a crossing every episode, anywhere, pushing with up to 40 N."""
+STRESS_OBSTACLE = ObstacleConfig(clear_radius_m=0.08)
+"""Stress level: a crossing every episode pushing with up to 40 N, keeping 8 cm from the
+object's start and the target like the default level's (until issue 16 it crossed anywhere and
+pushed resting objects off the table before the robot acted); it can still hit the arm and
+what it carries."""
 
 
 class MovingObstacle:

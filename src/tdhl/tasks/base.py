@@ -100,9 +100,10 @@ class TaskSettings:
     the signal); None turns noise off; ``"auto"``: the level's
     (:attr:`~tdhl.tasks.scenarios.Scenario.noise_snr_db`: none off, default 20 dB, stress
     10 dB)."""
-    lighting: str | float = "normal"
+    lighting: str | float = "auto"
     """``normal`` | ``dim`` | ``dark`` or a factor in :data:`~tdhl.limits.LIGHTING_FACTOR`
-    (1–20) on the pose estimate's noise."""
+    (1–20) on the pose estimate's noise; ``auto``: the level's
+    (:attr:`~tdhl.tasks.scenarios.Scenario.lighting`: dim in stress, else normal)."""
     modalities: tuple[str, ...] = MODALITIES
     """Tactile modalities the features include (subset of pressure, texture, temperature); one
     name as a plain string (``"pressure"``) or comma-separated names are accepted too."""
@@ -156,10 +157,11 @@ class TaskSettings:
 
     def lighting_factor(self) -> float:
         """The estimate-noise multiplier of :attr:`lighting`."""
-        known = ", ".join(LIGHTING_FACTORS)
+        known = ", ".join(("auto", *LIGHTING_FACTORS))
         if isinstance(self.lighting, str):
+            name = scenario(self.disturbance).lighting if self.lighting == "auto" else self.lighting
             try:
-                return LIGHTING_FACTORS[self.lighting]
+                return LIGHTING_FACTORS[name]
             except KeyError:
                 raise TaskError(
                     f"unknown lighting {self.lighting!r}; known: {known}, "

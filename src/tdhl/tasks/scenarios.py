@@ -1,7 +1,8 @@
 """The disturbance levels, in one table: what ``none`` / ``default`` / ``stress`` set.
 
 Every consumer derives from :data:`SCENARIOS`: :class:`~tdhl.tasks.base.TaskSettings` (the sensor
-SNR when ``noise_snr_db="auto"``, the object set when none is given), the task cell (wind and
+SNR when ``noise_snr_db="auto"``, the lighting when ``lighting="auto"``, the object set when none
+is given), the task cell (wind and
 obstacle), GraspPlace (the share of episodes on an inclined plate), the CLI's
 ``--disturbance`` choices (spelled out in :mod:`tdhl.cli`, as this module loads the simulator,
 and pinned to :data:`LEVELS` by tests/test_tables.py) and docs/design.md §6.1.
@@ -37,6 +38,8 @@ class Scenario:
     """Share of GraspPlace episodes with ``surface="auto"`` whose object lies on a 5–15° plate."""
     disturbance: DisturbanceConfig
     """Wind and moving obstacle."""
+    lighting: str = "normal"
+    """The lighting when ``TaskSettings.lighting`` is ``"auto"`` (``normal`` | ``dim``)."""
 
 
 SCENARIOS: Mapping[str, Scenario] = {
@@ -61,12 +64,14 @@ SCENARIOS: Mapping[str, Scenario] = {
         ),
         Scenario(
             "stress",
-            "10 dB sensor noise, wind 7-10 m/s, an obstacle every episode, the stress objects, "
-            "half the GraspPlace episodes on an inclined plate",
+            "10 dB sensor noise, gusty 7-10 m/s wind on what the robot holds, an obstacle every "
+            "episode (clear of the object's start and the target), the stress objects, dim "
+            "light, half the GraspPlace episodes on an inclined plate",
             noise_snr_db=10.0,
             object_set="stress",
             slope_share=0.5,
             disturbance=DisturbanceConfig(wind=STRESS_WIND, obstacle=STRESS_OBSTACLE),
+            lighting="dim",
         ),
     )
 }
