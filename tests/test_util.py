@@ -65,3 +65,20 @@ def test_pool_worker_dies_when_its_parent_is_killed(tmp_path: Path) -> None:
     if alive:  # do not leave it behind either way
         os.kill(worker, 9)
     assert not alive, "the pool worker outlived its killed parent"
+
+
+def test_json_output_is_strict_json_with_null_for_metrics_without_samples(tmp_path: Path) -> None:
+    import json
+    import math
+
+    from tdhl.util import atomic_write_json, dumps_json
+
+    result = {"adjust_time_ms": float("nan"), "rows": [{"peak": float("inf"), "n": 3}], "ok": 1.5}
+    text = dumps_json(result)
+    assert "NaN" not in text and "Infinity" not in text
+    back = json.loads(text, parse_constant=lambda c: pytest.fail(f"non-strict constant {c}"))
+    assert back == {"adjust_time_ms": None, "rows": [{"peak": None, "n": 3}], "ok": 1.5}
+    strict = atomic_write_json(tmp_path / "r.json", result)
+    assert json.loads(strict.read_text())["adjust_time_ms"] is None
+    cache = atomic_write_json(tmp_path / "c.json", result, strict=False)  # internal: NaN kept
+    assert math.isnan(json.loads(cache.read_text())["adjust_time_ms"])

@@ -18,6 +18,7 @@ from typing import Any
 # `tdhl --help` stays fast; tests/test_tables.py checks it.
 from tdhl.agents.algos import ALGOS, HIERARCHICAL, LEARNED_ALGOS, algo_spec
 from tdhl.tasks.registry import TASK_NAMES
+from tdhl.util import dumps_json
 
 
 def _human(value: Any) -> str:
@@ -41,7 +42,7 @@ def _print_result(result: dict[str, Any], as_json: bool, width: int) -> None:
     """One JSON object on stdout (full precision), or one aligned ``key value`` line per entry,
     rounded for people."""
     if as_json:
-        print(json.dumps(result, sort_keys=True))
+        print(dumps_json(result))
     else:
         for key, value in result.items():
             print(f"{key:{width}s} {_human(value)}")
@@ -75,7 +76,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from tdhl.experiments.bench.tactile import tactile_report
 
         report = tactile_report()
-        print(json.dumps(report, sort_keys=True, indent=None if args.json else 2))
+        print(dumps_json(report, indent=None if args.json else 2))
         return 0
     _print_result(run_bench(quick=args.quick), args.json, width=32)
     return 0
@@ -107,7 +108,7 @@ def _cmd_scripted(args: argparse.Namespace) -> int:
 
         atomic_write_json(args.out, summary)
     if args.json:
-        print(json.dumps(summary, sort_keys=True))
+        print(dumps_json(summary))
     else:
         print(format_summary(summary))
     return 0
@@ -196,7 +197,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     )
     result = calibrate(config, workers=args.workers, progress=not args.json, out=args.out)
     if args.json:
-        print(json.dumps(result, sort_keys=True))
+        print(dumps_json(result))
     else:
         print(format_table(result))
     return 0

@@ -6,6 +6,7 @@ import contextlib
 import errno
 import importlib
 import json
+import math
 import os
 import signal
 import tempfile
@@ -55,9 +56,31 @@ def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
-def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> Path:
-    """Write ``obj`` as pretty JSON atomically."""
-    return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=True) + "\n")
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float (NaN, ±inf: a metric with no samples) made None, so
+    that it is strict JSON (``null``) that any parser reads (jq, JavaScript), not Python's
+    ``NaN`` extension."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, Mapping):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    return obj
+
+
+def dumps_json(obj: Any, indent: int | None = None) -> str:
+    """Strict JSON of ``obj`` (non-finite floats as ``null``, keys sorted): what every file and
+    ``--json`` output a user reads is written with."""
+    return json.dumps(json_safe(obj), indent=indent, sort_keys=True, allow_nan=False)
+
+
+def atomic_write_json(path: str | os.PathLike[str], obj: Any, strict: bool = True) -> Path:
+    """Write ``obj`` as pretty JSON atomically: strict JSON (:func:`dumps_json`), or with
+    ``strict=False`` Python's JSON with NaN kept (internal caches read back by this package,
+    whose metrics stay floats)."""
+    text = dumps_json(obj, indent=2) if strict else json.dumps(obj, indent=2, sort_keys=True)
+    return atomic_write_text(path, text + "\n")
 
 
 def cast_floats(state: Mapping[str, Any], half: bool) -> dict[str, Any]:

@@ -420,7 +420,7 @@ def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
         )
     )
     result = {"cell": asdict(cell), "key": cell.key, "summary": summary}
-    atomic_write_json(done, result)
+    atomic_write_json(done, result, strict=False)  # a cache: read back with its NaNs
     return result
 
 
@@ -471,7 +471,7 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         "return": [float(r.get("episode_reward", float("nan"))) for r in records],
     }
     result = {"cell": asdict(cell), "key": cell.key, "summary": summary}
-    atomic_write_json(done, result)
+    atomic_write_json(done, result, strict=False)  # a cache: read back with its NaNs
     return result
 
 
