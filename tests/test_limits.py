@@ -147,7 +147,7 @@ def test_stress_scenario_and_presets_are_in_range() -> None:
     wind = scenario("stress").disturbance.wind
     assert wind is not None and all(v in WIND_M_S for v in wind.speed_range_m_s)
     for preset in PRESETS.values():
-        assert preset.timeout_s in TIMEOUT_S, preset.name
+        assert preset.timeout_s is None or preset.timeout_s in TIMEOUT_S, preset.name
         TaskSettings(timeout_s=preset.timeout_s, wind_m_s=WIND_GENERALISATION_M_S)
         EvalConfig(
             algo="random",

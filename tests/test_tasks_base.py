@@ -87,3 +87,18 @@ def test_release_watch_tells_setting_down_from_letting_fall() -> None:
     watch.tick(True, False, False, 0.095)
     watch.tick(True, False, True, 0.05)
     assert not watch.tick(True, False, False, 0.045)
+
+
+def test_each_task_owns_its_time_budget_unless_the_settings_give_one() -> None:
+    """``TaskSettings.timeout_s=None`` is the task's ``default_timeout_s`` (part of its design);
+    a given limit overrides it, and the cell's timeout and the proprio time fraction follow."""
+    from tdhl.tasks.base import TaskSettings
+    from tdhl.tasks.registry import TASK_NAMES, make_task
+
+    assert TaskSettings().timeout_s is None
+    for name in TASK_NAMES:
+        task = make_task(name, TaskSettings(disturbance="none"))
+        assert task.timeout_s == type(task).default_timeout_s > 0
+        assert task.cell.timeout_s == task.timeout_s
+        given = make_task(name, TaskSettings(disturbance="none", timeout_s=2.5))
+        assert given.timeout_s == given.cell.timeout_s == 2.5
