@@ -158,3 +158,42 @@ def test_learned_residual_removes_a_biased_servos_error() -> None:
     on = effect["lael_biased_servo_error_residual_on_mm"]
     assert off > 1.0  # the bias is a real, uncompensated error
     assert on < off / 3
+
+
+def test_the_compiled_tick_matches_the_numpy_reference_tick() -> None:
+    """CartesianController.tick (one compiled call) and _tick_reference (numpy, the path with
+    Φ*) send the same commands from the same state, to rounding."""
+    world = World()
+    try:
+        robot = Robot(world)
+        ctrl = CartesianController(robot)
+        ctrl.move_to(top_down_pose([0.5, 0.15, 0.3], 0.4), 0.8, 3.0)  # moves and turns
+        sent: list[tuple[np.ndarray, np.ndarray | None]] = []
+        original = robot.command_joint_velocities
+
+        def record(qd: np.ndarray, ff: np.ndarray | None = None) -> None:
+            sent.append((np.array(qd), None if ff is None else np.array(ff)))
+            original(qd, ff)
+
+        robot.command_joint_velocities = record  # type: ignore[method-assign]
+        for _ in range(40):
+            ctrl.step()
+            state = {k: getattr(ctrl, k).copy() for k in ("_q_des", "_qd_cmd", "_qd_ff_prev")}
+            integral, t_seg = ctrl.pi._integral.copy(), ctrl._t_seg
+            ctrl.tick()
+            fast = sent[-1]
+            fast_errors = (ctrl.last_tracking_error_m, ctrl.last_ik_error_m)
+            for k, v in state.items():  # rewind and redo the tick in numpy
+                setattr(ctrl, k, v)
+            ctrl.pi._integral, ctrl._t_seg = integral, t_seg
+            ctrl._tick_reference()
+            ref = sent[-1]
+            assert np.allclose(fast[0], ref[0], rtol=1e-9, atol=1e-9)
+            assert fast[1] is not None and ref[1] is not None
+            assert np.allclose(fast[1], ref[1], rtol=1e-7, atol=1e-7)
+            assert fast_errors == pytest.approx(
+                (ctrl.last_tracking_error_m, ctrl.last_ik_error_m), abs=1e-9
+            )
+        assert ctrl.last_tracking_error_m > 1e-4  # a real move, not a hold
+    finally:
+        world.close()

@@ -542,35 +542,38 @@ def recorded_scenes() -> tuple[list[TactileFrame], list[TactileFrame]]:
 
 # Computed with the suite as it was before the compiled block path (one list per step and
 # channel, per-block numpy conversions, copies at every read); the outputs must not change.
+# Re-recorded for issue 16's solver change (solverResidualThreshold 1e-4, which moves the
+# gripper scene's physics) with the sensor files of 56765f4 on the new simulator; the suite of
+# issue 16 (sub-stepped calls while nothing touches) gives the same values to the bit.
 _PROBE_DIGEST = {
-    "pressure": (1618.1904287817645, 2.7110652803840285),
-    "voltage": (1090.2517501831055, 1.2309775288403035),
-    "film": (16098.49, 5876.668600000001),
-    "vibration": (35.88999999999997, 20.844757),
-    "t_film_s": (534.625, 5.177125),
+    "pressure": (1618.1904287817645, 2.711065280384028),
+    "voltage": (1090.2517501831055, 1.2309775288403033),
+    "film": (16098.490000000002, 5876.668599999999),
+    "vibration": (35.89, 20.844757),
+    "t_film_s": (534.625, 5.177125000000001),
     "temperature": (9053.56, 20755.287399999997),
-    "slip_trace": (6816.8950250644, 995.6143329694846),
+    "slip_trace": (6816.8950250644, 995.6143329694845),
     "t_s": (55.25, 0.5525),
-    "t_pressure_s": (52.0, 0.48999999999999994),
-    "t_temperature_s": (52.0, 0.48999999999999994),
+    "t_pressure_s": (52.0, 0.49),
+    "t_temperature_s": (52.0, 0.49),
     "slip": (682.7906769360005, 101.28319054271638),
     "normal_force_trace_n": (16199.999999999985, 59999.99999999979),
-    "slip_speed_trace_m_s": (111.99999999999999, 2.56),
+    "slip_speed_trace_m_s": (111.99999999999997, 2.56),
 }
 _GRIP_DIGEST = {
-    "pressure": (6919.763109887878, 29.750735839957585),
-    "voltage": (4601.5675643920895, 13.163958831040656),
-    "film": (65949.81999999999, 271746.69060000003),
-    "vibration": (-263.41400000000004, 3.643658),
-    "t_film_s": (8902.910000000002, 593.2512600000001),
-    "temperature": (37461.42, 59310.61740000001),
-    "slip_trace": (9.87283220440517, 0.5075296582889427),
-    "t_s": (894.815, 59.846725000000006),
-    "t_pressure_s": (888.3100000000001, 58.9391),
-    "t_temperature_s": (888.3100000000001, 58.9391),
+    "pressure": (6918.957741373609, 29.745039307293343),
+    "voltage": (4601.139303588868, 13.161518864224197),
+    "film": (65850.74999999999, 271795.00219999993),
+    "vibration": (-263.41200000000003, 3.6428259999999995),
+    "t_film_s": (8902.910000000002, 593.2512600000002),
+    "temperature": (37461.41999999999, 59310.617400000025),
+    "slip_trace": (9.775526286420089, 0.5056743107880216),
+    "t_s": (894.815, 59.846725),
+    "t_pressure_s": (888.3100000000001, 58.939099999999996),
+    "t_temperature_s": (888.3100000000001, 58.939099999999996),
     "slip": (0.0, 0.0),
-    "normal_force_trace_n": (69598.2533734479, 5989805.38858452),
-    "slip_speed_trace_m_s": (0.00454642093304541, 9.000854449993085e-09),
+    "normal_force_trace_n": (69590.21217617189, 5988574.0381591),
+    "slip_speed_trace_m_s": (0.6066815171904096, 7.336952398638653e-05),
 }
 
 

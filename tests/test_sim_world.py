@@ -154,3 +154,111 @@ def test_world_wrapper_costs_less_than_10_percent() -> None:
     # Timing on a shared machine is noisy: best of three interleaved measurements.
     ratios = [run_bench(quick=True)["world_over_bare"] for _ in range(3)]
     assert max(ratios) >= 0.9, ratios
+
+
+# -- sub-stepped calls (issue 16) ---------------------------------------------------------------
+def _grasp_and_carry(one_call_per_step: bool) -> tuple[Any, ...]:
+    """Reach, close on a cylinder, lift and carry it fast, with the tactile suite (20 dB);
+    ``one_call_per_step`` registers a hook without chunk_limit, which forces the old way."""
+    from tdhl.sensors.suite import SuiteConfig, TactileSuite
+
+    world = World()
+    try:
+        build_table(world)
+        robot = Robot(world)
+        spec = load_catalog().get("alu_cylinder_25x60")
+        obj = BodyBuilder(world).spawn_resting(spec, (0.5, 0.0), 0.0, TABLE_TOP_Z_M)
+        suite = TactileSuite.for_robot(world, robot, SuiteConfig(noise_snr_db=20.0))
+        suite.attach(obj.body_id, spec)
+        if one_call_per_step:
+            world.add_hook("every_step", lambda w: None)
+        ctrl = CartesianController(robot)
+        ctrl.move_to(top_down_pose([0.5, 0.0, 0.05], 0.0), 0.5)
+        calls = [0]
+        raw = world.client.stepSimulation
+
+        def counted() -> None:
+            calls[0] += 1
+            raw()
+
+        world.client.stepSimulation = counted
+        frames = []
+        for t in range(400):
+            if t == 150:
+                robot.grip(20.0, 0.1)
+            if t == 250:
+                ctrl.move_to(top_down_pose([0.5, 0.2, 0.2], 0.0), 1.0, 3.0)
+            ctrl.step()
+            frames.append(suite.read())
+        q, qd, tau = robot.joint_state()
+        pos = world.client.getBasePositionAndOrientation(obj.body_id)[0]
+        film = np.concatenate([f.film for f in frames], axis=1)
+        vib = np.concatenate([f.vibration for f in frames], axis=1)
+        pressure = np.stack([f.pressure for f in frames])
+        grip = robot.measured_grip_force_n()
+        contact = robot.pad_normal_force_n(0, obj.body_id)
+        return q, qd, tau, pos, film, vib, pressure, grip, contact, calls[0]
+    finally:
+        world.close()
+
+
+def test_sub_stepped_calls_give_the_same_physics_and_sensing_bit_for_bit() -> None:
+    per_step = _grasp_and_carry(True)
+    chunked = _grasp_and_carry(False)
+    for a, b in zip(per_step[:9], chunked[:9], strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+    assert chunked[4].shape == (2, 4000)  # the film is sampled every physics step either way
+    assert per_step[3][2] > 0.15  # it really lifted the object (the pads held it)
+    assert per_step[9] == 4000
+    assert chunked[9] < 0.75 * per_step[9]  # free-space ticks took one call each
+
+
+def test_client_corrects_forces_of_a_sub_stepped_server() -> None:
+    from tdhl.experiments.bench.tactile import hold_object
+
+    held = hold_object(load_catalog().get("steel_cube_40"))
+    try:
+        c, robot = held.world.client, held.robot
+        for link in robot.pad_links:
+            c.enableJointForceTorqueSensor(robot.id, link, True)
+        held.world.step(5)
+
+        def readings() -> tuple[float, ...]:
+            cps = c.getContactPoints(bodyA=robot.id, linkIndexA=robot.pad_links[0])
+            fingers = c.getJointStates(robot.id, robot.finger_joints)
+            pad = c.getJointState(robot.id, robot.pad_links[0])
+            return (sum(cp[9] for cp in cps), fingers[0][3], pad[2][2])
+
+        before = readings()
+        c.set_substeps(10, held.world.dt_s)  # PyBullet now divides impulses by 10 ms
+        assert readings() == pytest.approx(before, rel=1e-12)
+        raw = c._raw_contacts(bodyA=robot.id, linkIndexA=robot.pad_links[0])
+        assert sum(cp[9] for cp in raw) < 0.2 * before[0]  # what it would report uncorrected
+        with pytest.raises(RuntimeError, match="not corrected"):
+            c.getJointStateMultiDof(robot.id, 0)
+        c.set_substeps(1, held.world.dt_s)
+        assert readings() == pytest.approx(before, rel=1e-12)
+    finally:
+        held.close()
+
+
+def test_chunk_limits_and_inexact_chunks() -> None:
+    world = World()
+    try:
+        seen: list[int] = []
+        world.add_hook("a", lambda w: seen.append(w.chunk_steps), chunk_limit=4)
+        world.step(10)
+        assert seen == [4, 4, 2] and world.step_count == 10
+        world.add_hook("b", lambda w: None)  # a hook without a limit: one call per step
+        seen.clear()
+        world.step(3)
+        assert seen == [1, 1, 1]
+        world.remove_hook("b")
+        # 2.001 s does not split into 2001 exact sub-steps of 1 ms in double precision (Bullet
+        # would take 2000 or 2002): such a chunk falls back to one step per call.
+        assert world.set_chunk(2001) == 1
+        assert world.set_chunk(10) == 10
+        with pytest.raises(ValueError, match="chunk_limit"):
+            world.add_hook("c", lambda w: None, chunk_limit=0)
+    finally:
+        world.close()

@@ -180,3 +180,207 @@ def lael_kinematics_nb(
     for k in range(6):
         qd_ff[k] = sol[k]
     stats[3] = position_error_nb(q, target, d, a, ca, sa, tcp_offset)
+
+
+# -- the fused LAEL tick (issue 16) -------------------------------------------------------------
+# Small fixed-size linear algebra written out as loops: numba's ``@`` and ``np.linalg.solve`` call
+# BLAS/LAPACK, whose per-call overhead dominated the 6×6 problems of a tick (~35 µs a tick for
+# the kinematics above, most of it call overhead; this path is a few µs). The arithmetic is the
+# same damped least squares; only the summation order and the solver (Cholesky instead of LU,
+# both exact for these symmetric positive-definite systems up to rounding) differ.
+
+
+@njit(cache=True)
+def _fk_jac_loops(
+    q: Any, d: Any, a: Any, ca: Any, sa: Any, tcp_offset: float, jac: Any, tcp: Any
+) -> None:
+    """:func:`jacobian_tcp_nb` without temporaries or BLAS (same frames, same Jacobian)."""
+    t = np.eye(4)
+    zs = np.empty((6, 3))
+    ps = np.empty((6, 3))
+    nt = np.empty((4, 4))
+    for i in range(6):
+        zs[i, 0], zs[i, 1], zs[i, 2] = t[0, 2], t[1, 2], t[2, 2]
+        ps[i, 0], ps[i, 1], ps[i, 2] = t[0, 3], t[1, 3], t[2, 3]
+        ct, st = math.cos(q[i]), math.sin(q[i])
+        # step = [[ct, -st ca, st sa, a ct], [st, ct ca, -ct sa, a st], [0, sa, ca, d], [0,0,0,1]]
+        s01, s02, s03 = -st * ca[i], st * sa[i], a[i] * ct
+        s11, s12, s13 = ct * ca[i], -ct * sa[i], a[i] * st
+        s21, s22, s23 = sa[i], ca[i], d[i]
+        for r in range(3):
+            t0, t1, t2, t3 = t[r, 0], t[r, 1], t[r, 2], t[r, 3]
+            nt[r, 0] = t0 * ct + t1 * st
+            nt[r, 1] = t0 * s01 + t1 * s11 + t2 * s21
+            nt[r, 2] = t0 * s02 + t1 * s12 + t2 * s22
+            nt[r, 3] = t0 * s03 + t1 * s13 + t2 * s23 + t3
+        for r in range(3):
+            for c in range(4):
+                t[r, c] = nt[r, c]
+    for r in range(4):
+        for c in range(4):
+            tcp[r, c] = t[r, c]
+    for r in range(3):
+        tcp[r, 3] = t[r, 3] + t[r, 2] * tcp_offset
+    for i in range(6):
+        dx = tcp[0, 3] - ps[i, 0]
+        dy = tcp[1, 3] - ps[i, 1]
+        dz = tcp[2, 3] - ps[i, 2]
+        jac[0, i] = zs[i, 1] * dz - zs[i, 2] * dy
+        jac[1, i] = zs[i, 2] * dx - zs[i, 0] * dz
+        jac[2, i] = zs[i, 0] * dy - zs[i, 1] * dx
+        jac[3, i], jac[4, i], jac[5, i] = zs[i, 0], zs[i, 1], zs[i, 2]
+
+
+@njit(cache=True)
+def _spd_solve6(m: Any, b: Any, x: Any) -> None:
+    """x = m⁻¹ b for a symmetric positive-definite 6×6 ``m`` (Cholesky; ``m`` is overwritten)."""
+    for j in range(6):
+        s = m[j, j]
+        for k in range(j):
+            s -= m[j, k] * m[j, k]
+        ljj = math.sqrt(s)
+        m[j, j] = ljj
+        for i in range(j + 1, 6):
+            s = m[i, j]
+            for k in range(j):
+                s -= m[i, k] * m[j, k]
+            m[i, j] = s / ljj
+    for i in range(6):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= m[i, k] * x[k]
+        x[i] = s / m[i, i]
+    for i in range(5, -1, -1):  # Lᵀ x = y
+        s = x[i]
+        for k in range(i + 1, 6):
+            s -= m[k, i] * x[k]
+        x[i] = s / m[i, i]
+
+
+@njit(cache=True)
+def lael_tick_nb(
+    pose_w: Any,
+    twist_w: Any,
+    base_inv: Any,
+    q: Any,
+    qd: Any,
+    q_des: Any,
+    qd_cmd: Any,
+    integral: Any,
+    qd_ff_prev: Any,
+    prm: Any,
+    d: Any,
+    a: Any,
+    ca: Any,
+    sa: Any,
+    q_limit: Any,
+    tcp_offset: float,
+    max_iterations: int,
+    out_qdd: Any,
+    stats: Any,
+) -> None:
+    """One LAEL tick's arithmetic (see :meth:`CartesianController.tick`), in place.
+
+    ``prm`` = (position gain, PI kp, PI ki, PI integral limit, dt, compensation on). Updates
+    ``q_des`` (IK from the previous ``q_des``, clipped to ``q_limit``), ``qd_cmd`` (the new
+    joint velocity command, from the previous one's velocity error), ``integral`` (the PI's),
+    ``qd_ff_prev`` (this tick's velocity feed-forward); writes the joint accelerations of the
+    inverse-dynamics feed-forward to ``out_qdd`` and ``stats`` ← (IK position error, IK
+    rotation error, iterations, tracking error of the TCP at ``q``).
+    """
+    kpos, pi_kp, pi_ki, pi_lim, dt, comp = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    # Target pose and twist in the base frame.
+    target = np.empty((4, 4))
+    for r in range(4):
+        for c in range(4):
+            target[r, c] = (
+                base_inv[r, 0] * pose_w[0, c]
+                + base_inv[r, 1] * pose_w[1, c]
+                + base_inv[r, 2] * pose_w[2, c]
+                + base_inv[r, 3] * pose_w[3, c]
+            )
+    twist = np.empty(6)
+    for r in range(3):
+        twist[r] = (
+            base_inv[r, 0] * twist_w[0] + base_inv[r, 1] * twist_w[1] + base_inv[r, 2] * twist_w[2]
+        )
+        twist[3 + r] = (
+            base_inv[r, 0] * twist_w[3] + base_inv[r, 1] * twist_w[4] + base_inv[r, 2] * twist_w[5]
+        )
+    # IK (eq. 4): damped-least-squares Newton from the previous solution.
+    jac = np.empty((6, 6))
+    tcp = np.empty((4, 4))
+    err = np.empty(6)
+    m = np.empty((6, 6))
+    y = np.empty(6)
+    dq = np.empty(6)
+    qi = q_des.copy()
+    _fk_jac_loops(qi, d, a, ca, sa, tcp_offset, jac, tcp)
+    pose_error_nb(target, tcp, err)
+    lam2 = 1e-3 * 1e-3
+    it = 0
+    for n in range(1, max_iterations + 1):
+        pe = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
+        re = math.sqrt(err[3] ** 2 + err[4] ** 2 + err[5] ** 2)
+        if pe < 1e-5 and re < 1e-4:
+            break
+        it = n
+        for i in range(6):  # m = J Jᵀ + λ² I
+            for j in range(i + 1):
+                s = 0.0
+                for k in range(6):
+                    s += jac[i, k] * jac[j, k]
+                m[i, j] = s
+                m[j, i] = s
+            m[i, i] += lam2
+        _spd_solve6(m, err, y)
+        step = 0.0
+        for k in range(6):  # dq = Jᵀ y
+            s = 0.0
+            for i in range(6):
+                s += jac[i, k] * y[i]
+            dq[k] = s
+            step = max(step, abs(s))
+        scale = 0.5 / step if step > 0.5 else 1.0
+        for k in range(6):
+            qi[k] += dq[k] * scale
+        _fk_jac_loops(qi, d, a, ca, sa, tcp_offset, jac, tcp)
+        pose_error_nb(target, tcp, err)
+    stats[0] = math.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)
+    stats[1] = math.sqrt(err[3] ** 2 + err[4] ** 2 + err[5] ** 2)
+    stats[2] = it
+    # Velocity feed-forward J⁺ẋ at the solution: (JᵀJ + 1e-6 I)⁻¹ Jᵀ twist.
+    for i in range(6):
+        for j in range(i + 1):
+            s = 0.0
+            for k in range(6):
+                s += jac[k, i] * jac[k, j]
+            m[i, j] = s
+            m[j, i] = s
+        m[i, i] += 1e-6
+    for i in range(6):
+        s = 0.0
+        for k in range(6):
+            s += jac[k, i] * twist[k]
+        y[i] = s
+    qd_ff = np.empty(6)
+    _spd_solve6(m, y, qd_ff)
+    # Tracking error: the TCP at the measured q against the target.
+    _fk_jac_loops(q, d, a, ca, sa, tcp_offset, jac, tcp)
+    dx = target[0, 3] - tcp[0, 3]
+    dy = target[1, 3] - tcp[1, 3]
+    dz = target[2, 3] - tcp[2, 3]
+    stats[3] = math.sqrt(dx * dx + dy * dy + dz * dz)
+    for k in range(6):
+        qk = qi[k]
+        lim = q_limit[k]
+        q_des[k] = -lim if qk < -lim else (lim if qk > lim else qk)
+        cmd = qd_ff[k] + kpos * (q_des[k] - q[k])
+        if comp != 0.0:  # PI compensation of the velocity error the last command left (eq. 1)
+            e = qd_cmd[k] - qd[k]
+            acc = integral[k] + e * dt
+            integral[k] = -pi_lim if acc < -pi_lim else (pi_lim if acc > pi_lim else acc)
+            cmd += pi_kp * e + pi_ki * integral[k]
+        qd_cmd[k] = cmd
+        out_qdd[k] = (qd_ff[k] - qd_ff_prev[k]) / dt
+        qd_ff_prev[k] = qd_ff[k]

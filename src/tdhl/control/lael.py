@@ -9,6 +9,12 @@ At every control tick (100 Hz by default) the :class:`CartesianController`
    PI compensation of the velocity error left by the last tick (eq. 1),
 4. adds the inverse-dynamics feed-forward τ = M(θ)θ̈ + C(θ,θ̇)θ̇ + G(θ) (eq. 5), clipped to the
    joint torque limits, and sends both to the robot's velocity servos.
+
+Steps 1–3 and the feed-forward's accelerations run as one compiled call
+(:func:`tdhl.control._ik_kernel.lael_tick_nb`, issue 16), with the small 6×6 algebra written
+as loops: the previous kernel's BLAS/LAPACK calls and the numpy glue around it took ~90 µs of
+a ~1 ms control tick. With the learnable residual Φ* on, the numpy path
+(:meth:`CartesianController._tick_reference`) runs instead.
 """
 
 from __future__ import annotations
@@ -18,10 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from tdhl.arrays import Array
+from tdhl.control._ik_kernel import lael_tick_nb
 from tdhl.control.compensation import LearnedResidual, PIVelocityCompensator
-from tdhl.control.kinematics import lael_kinematics
+from tdhl.control.kinematics import _A, _CA, _D, _Q_LIMIT, _SA, lael_kinematics
 from tdhl.control.trajectory import CartesianSegment
 from tdhl.sim.robot import Robot
+from tdhl.sim.ur5e import TCP_OFFSET_M
 
 TOOL_SPEED_LIMIT_M_S = 1.0
 """The UR5e's tool speed limit (m/s): no segment is planned faster."""
@@ -82,9 +90,14 @@ class CartesianController:
     def reset(self) -> None:
         """Hold the current configuration."""
         q, _, _ = self.robot.joint_state()
+        # Written in place by the compiled tick (tdhl.control._ik_kernel.lael_tick_nb).
         self._q_des = q.copy()
         self._qd_cmd = np.zeros(6)
         self._qd_ff_prev = np.zeros(6)
+        self._qdd = np.zeros(6)
+        self._stats = np.zeros(4)
+        self._params_key: tuple[object, ...] | None = None
+        self._prm = np.zeros(6)
         self.pi.reset()
         self.residual.reset()
         self._segment: CartesianSegment | None = None
@@ -148,6 +161,65 @@ class CartesianController:
     # -- the control tick ----------------------------------------------------------------------
     def tick(self) -> None:
         """Compute and send one control tick's commands (does not step physics)."""
+        if self.config.residual:
+            self._tick_reference()
+            return
+        robot = self.robot
+        q, qd, _ = robot.joint_state(copy=False)
+        if self._segment is None:
+            pose_w, twist_w = self._target_world, self._servo_twist
+        else:
+            self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
+            pose_w, twist_w = self._segment.sample(self._t_seg)
+        # Base-frame target, IK (eq. 4), J⁺ẋ, the position and PI terms (eq. 1) and the
+        # feed-forward's accelerations: one compiled call (tdhl.control._ik_kernel).
+        stats = self._stats
+        lael_tick_nb(
+            pose_w,
+            twist_w,
+            robot.base_pose_inv,
+            q,
+            qd,
+            self._q_des,
+            self._qd_cmd,
+            self.pi._integral,
+            self._qd_ff_prev,
+            self._params(),
+            _D,
+            _A,
+            _CA,
+            _SA,
+            _Q_LIMIT,
+            TCP_OFFSET_M,
+            8,
+            self._qdd,
+            stats,
+        )
+        self.last_ik_error_m = float(stats[0])
+        ff = robot.inverse_dynamics(q, qd, self._qdd) if self.config.feedforward else None
+        robot.command_joint_velocities(self._qd_cmd, ff)
+        self.last_tracking_error_m = float(stats[3])
+
+    def _params(self) -> Array:
+        """The kernel's gain vector, rebuilt only when the config or the PI gains change."""
+        cfg, pi = self.config, self.pi
+        key = (cfg, pi.kp, pi.ki, pi.integral_limit)
+        if key != self._params_key:
+            self._params_key = key
+            self._prm = np.array(
+                [
+                    cfg.position_gain,
+                    pi.kp,
+                    pi.ki,
+                    pi.integral_limit,
+                    self.dt_s,
+                    1.0 if cfg.compensation else 0.0,
+                ]
+            )
+        return self._prm
+
+    def _tick_reference(self) -> None:
+        """:meth:`tick` step by step in numpy (the path with the learnable residual Φ*)."""
         robot = self.robot
         q, qd, _ = robot.joint_state(copy=False)
         if self._segment is None:
@@ -159,9 +231,10 @@ class CartesianController:
         rot = robot.base_pose_inv[:3, :3]
         twist_b = np.concatenate([rot @ twist_w[:3], rot @ twist_w[3:]])
         # IK (eq. 4), the velocity feed-forward J⁺ẋ and the tracking error: one compiled call.
-        self._q_des, qd_ff, self.last_ik_error_m, tracking = lael_kinematics(
+        q_des, qd_ff, self.last_ik_error_m, tracking = lael_kinematics(
             np.ascontiguousarray(pose_b), twist_b, q, self._q_des
         )
+        self._q_des = q_des
         cmd = qd_ff + self.config.position_gain * (self._q_des - q)
         if self.config.compensation:
             cmd = cmd + self.pi.update(self._qd_cmd - qd, self.dt_s)

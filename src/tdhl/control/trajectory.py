@@ -18,12 +18,22 @@ from tdhl.control.kinematics import rotation_log
 
 
 def _axis_angle_matrix(rotvec: Array) -> Array:
-    angle = float(np.linalg.norm(rotvec))
+    """Rotation matrix of a rotation vector (Rodrigues), in plain floats (it runs every tick of
+    a rotating segment; the numpy form cost ~25 µs)."""
+    x, y, z = (float(v) for v in rotvec)
+    angle = math.sqrt(x * x + y * y + z * z)
     if angle < 1e-12:
         return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    out: Array = np.eye(3) + math.sin(angle) * kx + (1 - math.cos(angle)) * (kx @ kx)
+    x, y, z = x / angle, y / angle, z / angle
+    c, s = math.cos(angle), math.sin(angle)
+    v = 1.0 - c
+    out: Array = np.array(
+        [
+            [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+            [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+            [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
+        ]
+    )
     return out
 
 
@@ -75,6 +85,11 @@ class CartesianSegment:
     profile: TrapezoidProfile
     rotvec: Array
 
+    def __post_init__(self) -> None:
+        # Sampled every control tick: the constant parts are computed once.
+        object.__setattr__(self, "_delta", self.goal[:3, 3] - self.start[:3, 3])
+        object.__setattr__(self, "_rotates", bool(np.any(self.rotvec != 0.0)))
+
     @staticmethod
     def plan(
         start: Array,
@@ -103,9 +118,14 @@ class CartesianSegment:
     def sample(self, t_s: float) -> tuple[Array, Array]:
         """Pose (4×4) and twist (6: linear m/s, angular rad/s) at time ``t_s``."""
         s, sd = self.profile.progress(t_s)
+        delta: Array = self._delta  # type: ignore[attr-defined]
         pose = np.eye(4)
-        delta = self.goal[:3, 3] - self.start[:3, 3]
         pose[:3, 3] = self.start[:3, 3] + s * delta
-        pose[:3, :3] = _axis_angle_matrix(s * self.rotvec) @ self.start[:3, :3]
-        twist = np.concatenate([sd * delta, sd * self.rotvec])
+        if self._rotates:  # type: ignore[attr-defined]
+            pose[:3, :3] = _axis_angle_matrix(s * self.rotvec) @ self.start[:3, :3]
+        else:  # a pure translation keeps the start orientation
+            pose[:3, :3] = self.start[:3, :3]
+        twist = np.empty(6)
+        twist[:3] = sd * delta
+        twist[3:] = sd * self.rotvec
         return pose, twist

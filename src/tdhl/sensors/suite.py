@@ -3,12 +3,17 @@
 The suite registers one per-physics-step hook on the :class:`~tdhl.sim.world.World`. Every step
 it reads the load on each pad (the pad joint's reaction force, one ``getJointStates`` call per
 body) for the 1 kHz channels (thin film, vibration, slip estimate), which run block-wise in a
-compiled loop once per pressure period. At ``kinematics_hz`` (100 Hz by default) it reads the
-pads' PyBullet contacts once — touched surface, contact force, slip speed at the contact, held
-until the next sample — and at the pressure and temperature rates it computes the 32×32 arrays
-from the contact geometry and the contact temperature. :meth:`TactileSuite.read` returns what
-accumulated since the last read as a :class:`~tdhl.sensors.frame.TactileFrame`. One suite per
-world (its hook has a fixed name).
+compiled loop once per pressure period. While no pad touched anything at the last contact
+sample, the load cells read zero and the hook lets one ``stepSimulation`` call span the steps up
+to the next sample (issue 16: ``chunk_limit``, see :mod:`tdhl.sim.world`), buffering the same
+per-step rows; while a pad touches, every physics step is its own call and is read. Every 1 kHz
+sample is produced exactly as before (tests/test_sim_world.py and the recorded digests in
+tests/test_sensors.py check it bit for bit). At ``kinematics_hz`` (100 Hz by default) it reads
+the pads' PyBullet contacts once — touched surface, contact force, slip speed at the contact,
+held until the next sample — and at the pressure and temperature rates it computes the 32×32
+arrays from the contact geometry and the contact temperature. :meth:`TactileSuite.read` returns
+what accumulated since the last read as a :class:`~tdhl.sensors.frame.TactileFrame`. One suite
+per world (its hook has a fixed name).
 
 Inputs are physical — contact forces and points, link poses and velocities, the touched
 material's catalog properties (friction, roughness, texture period, stiffness, effusivity,
@@ -209,7 +214,7 @@ class TactileSuite:
             raise ValueError("TactileSuite: list the pads of one body together, in link order")
         self._surfaces: dict[int, list[SurfaceProps]] = {}
         self.reset()
-        world.add_hook(HOOK_NAME, self._on_physics_step)
+        world.add_hook(HOOK_NAME, self._on_physics_step, chunk_limit=self._chunk_limit)
 
     # -- setup ---------------------------------------------------------------------------------
     def channel_specs(self) -> tuple[ChannelSpec, ...]:
@@ -286,6 +291,8 @@ class TactileSuite:
         self._sampled_links: dict[tuple[int, int], tuple[Any, ...]] = {}
         self._touched = [None] * n
         self._pads_loaded = True  # read the load cells until a contact sample says otherwise
+        self._sampled = (-1, -1)  # (physics step, world version) of the last contact sample
+        self._loaded_before_sample = True
         self._zero_forces = [0.0] * n
         self._no_pad_states: list[Any] = [None] * n
         self._slip_hold = [0.0] * n
@@ -316,36 +323,84 @@ class TactileSuite:
             for pad in self.pads
         ]
 
+    def _chunk_limit(self, world: World) -> int:
+        """How many physics steps from now one ``stepSimulation`` call may span for the suite
+        (the world asks before each call; see :mod:`tdhl.sim.world`): 1 while a pad touches
+        something (the load cells are read every step), else up to the next contact sample
+        (taken here when it is due: a touch it finds is read from the next step on, as when
+        every step was its own call)."""
+        step = world.step_count
+        kin = self.kinematics_every
+        phase = step % kin
+        if phase == 0 and self._sampled != (step, world.version):
+            self._sample(world)
+        if self._pads_loaded:
+            return 1
+        return kin - phase
+
+    def _sample(self, world: World) -> None:
+        """The contact sample of the coming physics step (and the pressure frame when due)."""
+        step = world.step_count
+        self._sampled = (step, world.version)
+        # This step's load-cell reading goes by the sample before (as when the reading came
+        # first and the sample second in one hook): kept for _on_physics_step.
+        self._loaded_before_sample = self._pads_loaded
+        contacts = self._read_contacts()
+        self._sample_contacts(contacts)
+        if step % self.pressure_every == 0:
+            self._update_pressure(contacts)
+            self._t_pressure = step * self._dt
+
     def _on_physics_step(self, world: World) -> None:
         step = world.step_count
+        loaded = self._pads_loaded
+        if step % self.kinematics_every == 0:
+            if self._sampled != (step, world.version):
+                self._sample(world)
+            loaded = self._loaded_before_sample
         # The film's load every step: the pad joint's reaction force along the pad normal (what a
         # load cell behind the skin measures: all contact normal forces plus the pad's inertia).
         blk = self._blk
-        if self._pads_loaded:
-            for get_states in self._joint_readers:
-                for st in get_states():
-                    fz = st[2][2]
-                    blk.append(fz if fz > 0.0 else 0.0)
-        else:
-            # No pad touched anything at the last contact sample: the load cell reads zero (its
-            # only other input, the 10 g pad's inertia, is below a millinewton), so the per-step
-            # joint read is skipped. It resumes from the sample that sees a contact, so a touch
-            # reaches the film at most one contact period (10 ms) late.
-            blk += self._zero_forces
-        t = step * self._dt
-        if step % self.kinematics_every == 0:
-            contacts = self._read_contacts()
-            self._sample_contacts(contacts)
-            if step % self.pressure_every == 0:
-                self._update_pressure(contacts)
-                self._t_pressure = t
-        blk += self._slip_hold
-        blk += self._truth_force
-        blk.append(t)
-        if step % self.thermal_every == 0:
-            self._update_thermal(t)
-        if len(blk) == self._block_size:
-            self._process_block()
+        k = world.chunk_steps
+        if k == 1:
+            if loaded:
+                self._read_loads(blk)
+            else:
+                # No pad touched anything at the last contact sample: the load cell reads zero
+                # (its only other input, the 10 g pad's inertia, is below a millinewton), so the
+                # per-step joint read is skipped. It resumes from the sample that sees a contact,
+                # so a touch reaches the film at most one contact period (10 ms) late.
+                blk += self._zero_forces
+            blk += self._slip_hold
+            blk += self._truth_force
+            blk.append(step * self._dt)
+            if step % self.thermal_every == 0:
+                self._update_thermal(step * self._dt)
+            if len(blk) == self._block_size:
+                self._process_block()
+            return
+        # One call spans k steps (only while no pad is loaded, and never past the next contact
+        # sample): each step's row is what the single-step branch above would have buffered.
+        dt = self._dt
+        row = self._slip_hold + self._truth_force
+        for s in range(step, step + k):
+            if s == step and loaded:  # loaded until this very sample: its reading comes first
+                self._read_loads(blk)
+            else:
+                blk += self._zero_forces
+            blk += row
+            blk.append(s * dt)
+            if s % self.thermal_every == 0:
+                self._update_thermal(s * dt)
+            if len(blk) == self._block_size:
+                self._process_block()
+
+    def _read_loads(self, blk: list[float]) -> None:
+        """Append each pad's load-cell reading (N, compressive part) of the current state."""
+        for get_states in self._joint_readers:
+            for st in get_states():
+                fz = st[2][2]
+                blk.append(fz if fz > 0.0 else 0.0)
 
     def _update_thermal(self, t: float) -> None:
         columns = self._thermal_props

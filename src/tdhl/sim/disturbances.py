@@ -111,7 +111,7 @@ class Wind:
         self._steps_left = 0
         self.enabled = hi > 0
         if self.enabled:
-            self.world.add_hook(self.name, self._apply)
+            self.world.add_hook(self.name, self._apply, chunk_limit=self._chunk_limit)
         else:
             self.world.remove_hook(self.name)
 
@@ -179,13 +179,19 @@ class Wind:
     this many physics steps (100 Hz: gusts have a 0.5 s time constant) and the force re-applied
     every step (PyBullet clears external forces after each step)."""
 
+    def _chunk_limit(self, world: World) -> int:
+        """The steps one ``stepSimulation`` call may span for the wind: up to its next update
+        (the drag it applies is constant until then; PyBullet holds an external force over the
+        sub-steps of one call)."""
+        return self._steps_left if self._steps_left > 0 else self.UPDATE_EVERY_STEPS
+
     def _apply(self, world: World) -> None:
         c = world.client
         if self._steps_left <= 0:
             self._advance(world.dt_s * self.UPDATE_EVERY_STEPS)
             self._forces = [(b, self._drag(b)) for b in self._bodies if self._blows_on(b)]
             self._steps_left = self.UPDATE_EVERY_STEPS
-        self._steps_left -= 1
+        self._steps_left -= world.chunk_steps
         for body_id, force in self._forces:
             pos, _ = c.getBasePositionAndOrientation(body_id)
             c.applyExternalForce(body_id, -1, force, pos, pybullet.WORLD_FRAME)
@@ -313,7 +319,14 @@ class MovingObstacle:
             self.stop()
             return
         self.start_s = t0_s + start
-        self.world.add_hook(self._hook, self._drive)
+        self.world.add_hook(self._hook, self._drive, chunk_limit=self._chunk_limit)
+
+    def _chunk_limit(self, world: World) -> int:
+        """Before the crossing starts nothing moves, so one ``stepSimulation`` call may span the
+        steps up to the start; once the box drives, every step is its own call."""
+        if world.time_s + world.dt_s * 0.5 < self.start_s:
+            return max(1, int((self.start_s - world.time_s) / world.dt_s))
+        return 1
 
     def stop(self) -> None:
         self.world.remove_hook(self._hook)

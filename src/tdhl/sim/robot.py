@@ -1,10 +1,13 @@
 """The UR5e + force-controlled gripper inside a :class:`~tdhl.sim.world.World`.
 
 Arm joints are driven by velocity servos (PyBullet's implicit motor, torque-limited to the UR5e
-joint limits) plus an optional feed-forward torque per joint (inverse dynamics, eq. 5), re-applied
-before every physics step by a world hook. The gripper is force-controlled like a Robotiq 2F-85:
-each finger's motor closes at the commanded speed with at most the commanded grip force, so once
-the pads stall on an object they squeeze it with that force.
+joint limits) plus an optional feed-forward torque per joint (inverse dynamics, eq. 5),
+re-applied before every ``stepSimulation`` call by a world hook (a call may span several physics
+steps: the torque persists over its sub-steps, see :mod:`tdhl.sim.world`). The arm command is
+built from plain float lists (issue 16: the numpy glue cost more than the PyBullet call). The
+gripper is force-controlled like a Robotiq 2F-85: each finger's motor closes at the commanded
+speed with at most the commanded grip force, so once the pads stall on an object they squeeze it
+with that force.
 
 Proprioception (joint positions/velocities/torques, finger positions, the gripper motor's measured
 force) is what an agent may see; :meth:`pad_contacts` reads PyBullet contacts for sensors and tests.
@@ -34,6 +37,8 @@ from tdhl.sim.ur5e import (
 )
 from tdhl.sim.world import World
 
+_ANY_CHUNK = 1 << 30
+"""The feed-forward hook's chunk limit: none (see :meth:`World.add_hook`)."""
 PAD_LINKS = ("left_pad", "right_pad")
 FINGER_JOINTS = ("left_finger_joint", "right_finger_joint")
 PAD_FRICTION = 1.0
@@ -105,6 +110,9 @@ class Robot:
         self._tcp = np.eye(4)
         self._ff_list = [0.0] * 6
         self._ff_limit = 0.8 * self._torque_limit
+        self._torque_list: list[float] = self._torque_limit.tolist()
+        self._speed_list: list[float] = self._speed_limit.tolist()
+        self._ff_limit_list: list[float] = self._ff_limit.tolist()
         self._velocity_gains = [self.config.arm_velocity_gain] * 6
         self._send_torque = self._c.setJointMotorControlArray
         self._grip_force_n = GRIP_FORCE_MIN_N
@@ -255,39 +263,52 @@ class Robot:
         ``ff_torque`` (N·m) is applied before every physics step until the next command; the
         servo's own torque is limited so that servo + feed-forward stay within the joint limits.
         """
+        # Plain float lists (six values): numpy's per-call overhead was most of this method.
         qd_arr = np.asarray(qd, dtype=float)
-        if qd_arr.shape != (6,) or not np.isfinite(qd_arr).all():
+        qd_list = qd_arr.tolist() if qd_arr.shape == (6,) else []
+        if not qd_list or not math.isfinite(sum(qd_list)):
             raise ValueError(f"joint velocity command must be 6 finite values, got {qd_arr!r}")
-        qd_arr = qd_arr.clip(-self._speed_limit, self._speed_limit)
+        qd_list = [
+            -lim if v < -lim else (lim if v > lim else v)
+            for v, lim in zip(qd_list, self._speed_list, strict=True)
+        ]
         if ff_torque is None:
-            ff = np.zeros(6)
+            ff_list = [0.0] * 6
         else:
-            ff = np.asarray(ff_torque, dtype=float)
-            if ff.shape != (6,) or not np.isfinite(ff).all():
-                raise ValueError(f"feed-forward torque must be 6 finite values, got {ff!r}")
-            ff = ff.clip(-self._ff_limit, self._ff_limit)
-        self._ff_torque = ff
-        self._ff_list = ff.tolist()
+            ff_arr = np.asarray(ff_torque, dtype=float)
+            ff_list = ff_arr.tolist() if ff_arr.shape == (6,) else []
+            if not ff_list or not math.isfinite(sum(ff_list)):
+                raise ValueError(f"feed-forward torque must be 6 finite values, got {ff_arr!r}")
+            ff_list = [
+                -lim if v < -lim else (lim if v > lim else v)
+                for v, lim in zip(ff_list, self._ff_limit_list, strict=True)
+            ]
+        self._ff_torque = np.array(ff_list)
+        self._ff_list = ff_list
         self._ff_version += 1
         # The per-physics-step hook exists only while there is a torque to apply.
-        if ff.any() != self._ff_hooked:
+        if any(ff_list) != self._ff_hooked:
             if self._ff_hooked:
                 self.world.remove_hook("robot_feedforward")
             else:
-                self.world.add_hook("robot_feedforward", self._apply_feedforward)
+                # A torque sent before a call persists over all of its sub-steps: any chunk.
+                self.world.add_hook(
+                    "robot_feedforward", self._apply_feedforward, chunk_limit=_ANY_CHUNK
+                )
             self._ff_hooked = not self._ff_hooked
         self._c.setJointMotorControlArray(
             self.id,
             self.arm_joints,
             pybullet.VELOCITY_CONTROL,
-            targetVelocities=qd_arr.tolist(),
-            forces=(self._torque_limit - np.abs(ff)).tolist(),
+            targetVelocities=qd_list,
+            forces=[t - abs(f) for t, f in zip(self._torque_list, ff_list, strict=True)],
             velocityGains=self._velocity_gains,
         )
 
     def _apply_feedforward(self, world: World) -> None:
-        # PyBullet applies a TORQUE_CONTROL command for one step only, so it is re-sent every
-        # step; the list is built once per control tick (in command_joint_velocities).
+        # PyBullet applies a TORQUE_CONTROL command for one stepSimulation call only (all of its
+        # sub-steps), so it is re-sent before every call; the list is built once per control
+        # tick (in command_joint_velocities).
         self._send_torque(self.id, self.arm_joints, pybullet.TORQUE_CONTROL, forces=self._ff_list)
 
     def inverse_dynamics(self, q: Array, qd: Array, qdd: Array) -> Array:

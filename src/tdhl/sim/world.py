@@ -4,6 +4,22 @@ Everything in tdhl that touches PyBullet receives a ``World`` and calls through
 ``world.client`` (a :class:`~tdhl.sim.client.PhysicsClient` bound to its own physics server),
 never the global client,
 so several worlds can live in one process and one per worker process.
+
+Physics calls (issue 16). The physics is always integrated in steps of ``dt`` (1 kHz), but
+a world no longer needs one ``stepSimulation`` call per step: a per-step hook registered with
+a ``chunk_limit`` may cover several steps, and while every registered hook has one,
+:meth:`World.step` advances as many steps per call as all of them allow (PyBullet
+sub-steps, see :mod:`tdhl.sim.client`: the same integration, bit for bit). The robot's
+feed-forward torque allows any chunk (a torque applied before the call persists over its
+sub-steps); the tactile suite allows chunks up to its next contact sample while nothing
+touches the pads (the load cells then read zero; while they touch, it asks for single steps,
+so the 1 kHz film and vibration channels sample the physics every step as before). A hook
+without ``chunk_limit`` (e.g. the shaker, which sets a new target every step) keeps every step
+its own call. On the flat GraspPlace drive this removes ~9 of 10 calls and hook runs per tick
+in free space (BENCHMARKS, issue 16).
+
+Solver (issue 16): ``solverResidualThreshold`` 1e-4 — the solver stops iterating once the
+constraint residual is below it (at most 60 iterations as before).
 """
 
 from __future__ import annotations
@@ -16,9 +32,11 @@ from typing import Any
 
 import pybullet
 
-from tdhl.sim.client import PhysicsClient
+from tdhl.sim.client import PhysicsClient, spare_direct_connection
 
 PhysicsHook = Callable[["World"], None]
+ChunkLimit = Callable[["World"], int]
+"""``limit(world)``: how many physics steps from now (>= 1) one call may span for this hook."""
 
 
 @dataclass(frozen=True)
@@ -30,7 +48,11 @@ class WorldConfig:
     gravity_m_s2: float = 9.81
     """Magnitude of gravity, along −z."""
     solver_iterations: int = 60
-    """Constraint-solver iterations per step (more: stiffer grasps, slower)."""
+    """Constraint-solver iterations per step at most (more: stiffer grasps, slower)."""
+    solver_residual_threshold: float = 1e-4
+    """The solver stops iterating once its least-squares residual falls below this (PyBullet's
+    ``solverResidualThreshold``; 0 runs every iteration). 1e-4 (issue 16): physics 1.25-1.6x
+    faster on the flat-env drive, with the fidelity checks of tests/test_fidelity.py holding."""
     gui: bool = False
     """Open PyBullet's GUI (needs a display; falls back to DIRECT with a warning otherwise)."""
 
@@ -41,6 +63,11 @@ class WorldConfig:
             raise ValueError(
                 f"WorldConfig.solver_iterations must be positive, got {self.solver_iterations}"
             )
+        if not self.solver_residual_threshold >= 0:
+            raise ValueError(
+                "WorldConfig.solver_residual_threshold must be >= 0, got "
+                f"{self.solver_residual_threshold}"
+            )
         if self.gravity_m_s2 < 0:
             raise ValueError(f"WorldConfig.gravity_m_s2 must be >= 0, got {self.gravity_m_s2}")
 
@@ -49,7 +76,9 @@ class World:
     """Owns a PyBullet physics server and the simulated clock.
 
     * ``step(n)`` advances ``n`` physics steps, calling the registered per-step hooks (robot
-      feed-forward torques, disturbances, sensors) before each ``stepSimulation``.
+      feed-forward torques, disturbances, sensors) before each ``stepSimulation`` call, which
+      spans one step or, where every hook allows it, several (see the module docstring;
+      :attr:`chunk_steps` tells a hook how many the coming call spans).
     * Bodies are registered by name (:meth:`add_body`, :meth:`body`); names are unique.
     * :meth:`save_state` / :meth:`restore_state` wrap PyBullet's in-memory snapshots.
     """
@@ -67,7 +96,12 @@ class World:
         self.client: Any = PhysicsClient(mode)
         self.dt_s = 1.0 / self.config.physics_hz
         self._bodies: dict[str, int] = {}
-        self._hooks: list[tuple[str, PhysicsHook]] = []
+        self._hooks: list[tuple[str, PhysicsHook, ChunkLimit | None]] = []
+        self._hook_fns: list[PhysicsHook] = []
+        self._limits: list[ChunkLimit] | None = []  # None: a hook needs every step
+        self.chunk_steps = 1
+        """Physics steps the coming ``stepSimulation`` call spans (read it inside a hook)."""
+        self._chunk_ok: dict[int, bool] = {}
         self._step_count = 0
         self._version = 0
         self._closed = False
@@ -80,6 +114,7 @@ class World:
         c.setGravity(0.0, 0.0, -self.config.gravity_m_s2)
         c.setPhysicsEngineParameter(
             numSolverIterations=self.config.solver_iterations,
+            solverResidualThreshold=self.config.solver_residual_threshold,
             deterministicOverlappingPairs=1,
             enableConeFriction=1,
         )
@@ -114,33 +149,94 @@ class World:
         return self._step_count * self.dt_s
 
     def step(self, n: int = 1) -> None:
-        """Advance ``n`` physics steps, running the per-step hooks before each."""
-        hooks = [hook for _, hook in self._hooks]
+        """Advance ``n`` physics steps, running the per-step hooks before each call."""
+        hooks = self._hook_fns
         step_simulation = self.client.stepSimulation
-        if hooks:
+        limits = self._limits
+        if limits is None:  # a hook that needs every step: one call per step
+            self.set_chunk(1)
             for _ in range(n):
                 for hook in hooks:
                     hook(self)
                 step_simulation()
                 self._step_count += 1
         else:
-            for _ in range(n):
+            left = n
+            while left > 0:
+                k = left
+                for limit in limits:
+                    got = limit(self)
+                    if got < k:
+                        k = got if got > 1 else 1
+                        if k == 1:
+                            break
+                if k != self.chunk_steps:
+                    k = self.set_chunk(k)
+                for hook in hooks:
+                    hook(self)
                 step_simulation()
-            self._step_count += n
+                self._step_count += k
+                left -= k
         self._version += 1
 
-    def add_hook(self, name: str, hook: PhysicsHook) -> None:
-        """Register ``hook(world)`` to run before every physics step (replaces one of that name)."""
+    def set_chunk(self, k: int) -> int:
+        """Make the next ``stepSimulation`` calls span ``k`` steps (or 1 where ``k·dt`` does not
+        split into ``k`` sub-steps exactly in double precision); returns the span set.
+        :meth:`step` sets it before each call; code that calls ``stepSimulation`` itself
+        (benchmarks) sets 1 first."""
+        if k != 1:
+            ok = self._chunk_ok.get(k)
+            if ok is None:
+                # Bullet splits a call of T = k·dt into int(T / (T/k)) sub-steps and keeps the
+                # remainder: both must come out exact, or a call would take k ± 1 sub-steps.
+                total = self.dt_s * k
+                sub = total / k
+                ok = self._chunk_ok[k] = int(total / sub) == k and total - k * sub == 0.0
+            if not ok:
+                k = 1
+        if k != self.chunk_steps:
+            self.client.set_substeps(k, self.dt_s)
+            self.chunk_steps = k
+        return k
+
+    def add_hook(
+        self, name: str, hook: PhysicsHook, chunk_limit: ChunkLimit | int | None = None
+    ) -> None:
+        """Register ``hook(world)`` to run before every physics step (replaces one of that name).
+
+        ``chunk_limit``: None — the hook needs each step to be its own ``stepSimulation`` call;
+        otherwise the most steps (an int, or a function of the world evaluated before each
+        call) that one call may span for it, the hook then running once per call with
+        :attr:`chunk_steps` set. What such a hook applies must hold over the whole call (a
+        force or torque does: PyBullet clears them after the call).
+        """
         self.remove_hook(name)
-        self._hooks.append((name, hook))
+        if isinstance(chunk_limit, int):
+            most = chunk_limit
+            if most < 1:
+                raise ValueError(f"chunk_limit must be >= 1, got {most}")
+
+            def fixed(_: World) -> int:
+                return most
+
+            chunk_limit = fixed
+        self._hooks.append((name, hook, chunk_limit))
+        self._rebuild_hooks()
 
     def remove_hook(self, name: str) -> None:
         """Remove the hook called ``name`` if present."""
-        self._hooks = [(n, h) for n, h in self._hooks if n != name]
+        self._hooks = [h for h in self._hooks if h[0] != name]
+        self._rebuild_hooks()
+
+    def _rebuild_hooks(self) -> None:
+        self._hook_fns = [h for _, h, _ in self._hooks]
+        limits = [lim for _, _, lim in self._hooks if lim is not None]
+        # None: some hook needs every step to be its own call.
+        self._limits = limits if len(limits) == len(self._hooks) else None
 
     @property
     def hook_names(self) -> tuple[str, ...]:
-        return tuple(n for n, _ in self._hooks)
+        return tuple(n for n, _, _ in self._hooks)
 
     # -- bodies --------------------------------------------------------------------------------
     def add_body(self, name: str, body_id: int) -> int:
@@ -196,14 +292,16 @@ class World:
             while True:
                 probe = pybullet.connect(pybullet.DIRECT)
                 if probe == cid:
-                    pybullet.disconnect(physicsClientId=probe)
                     break
                 if probe < 0 or probe > cid:  # pragma: no cover - PyBullet's id allocation
                     if probe >= 0:
                         pybullet.disconnect(physicsClientId=probe)
                     raise RuntimeError(f"could not get PyBullet client id {cid} back")
                 held.append(probe)
-            yield
+            # The probe that got the id back is a fresh server: the block's first World uses
+            # it rather than connecting again.
+            with spare_direct_connection(cid):
+                yield
         except BaseException:
             self._closed = True  # the server is gone and no other came
             raise
@@ -226,6 +324,10 @@ class World:
             )
         other._closed = True
         self._step_count = other._step_count
+        # The server's sub-stepping is the new world's: this client must correct the same way.
+        self.client.claim()
+        self.client.set_substeps(other.chunk_steps, self.dt_s)
+        self.chunk_steps = other.chunk_steps
         self._version += 1
 
     # -- lifetime ------------------------------------------------------------------------------

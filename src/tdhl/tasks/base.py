@@ -454,6 +454,9 @@ longer than building the scene)."""
 class TaskCell:
     """World + table + robot + LAEL + tactile suite + features + estimator + disturbances."""
 
+    _rebuild_extractors: ClassVar[dict[FeatureConfig, TactileFeatureExtractor]] = {}
+    """The feature extractors cells built by a rebuild share (see ``__init__``)."""
+
     def __init__(self, settings: TaskSettings, default_object_set: str) -> None:
         self.settings = settings
         # A rebuild (Task._fresh_server) reuses the catalog of the cell it rebuilds.
@@ -475,7 +478,18 @@ class TaskCell:
         self.suite = TactileSuite.for_robot(
             self.world, self.robot, SuiteConfig(noise_snr_db=settings.snr_db())
         )
-        self.features = TactileFeatureExtractor(FeatureConfig(modalities=settings.modalities))
+        feature_config = FeatureConfig(modalities=settings.modalities)
+        if _REBUILDING:
+            # A rebuild (Task._fresh_server) keeps only the new physics server and shape caches
+            # of this cell; its extractor is never used, so rebuilds share one per config
+            # instead of designing the filter banks again (~12 ms of a ~60 ms reset).
+            extractor = TaskCell._rebuild_extractors.get(feature_config)
+            if extractor is None:
+                extractor = TactileFeatureExtractor(feature_config)
+                TaskCell._rebuild_extractors[feature_config] = extractor
+            self.features = extractor
+        else:
+            self.features = TactileFeatureExtractor(feature_config)
         self.feature_dims = TactileFeatureExtractor.dims(self.features.config)
         self.feature_slices = modality_slices(self.feature_dims)
         self.tactile_dim = sum(self.feature_dims.values())
@@ -629,13 +643,20 @@ class TaskCell:
         if self._flat_pose is None:
             self._flat_pose = self.robot.tcp_pose_world()
             self._flat_yaw = tcp_yaw(self._flat_pose)
-        v = np.asarray(action[:3], dtype=float) * self.FLAT_SPEED_M_S
-        w = float(action[3]) * self.FLAT_YAW_RATE_RAD_S
-        xyz = clamp_to_workspace(self._flat_pose[:3, 3] + v * self.dt_s)
-        self._flat_yaw = math.remainder(self._flat_yaw + w * self.dt_s, 2 * math.pi)
+        # Plain floats (five values; this runs every flat tick).
+        a = np.asarray(action, dtype=float).tolist()
+        speed, dt = self.FLAT_SPEED_M_S, self.dt_s
+        v = (a[0] * speed, a[1] * speed, a[2] * speed)
+        w = a[3] * self.FLAT_YAW_RATE_RAD_S
+        pose = self._flat_pose
+        xyz = [
+            min(max(float(pose[k, 3]) + v[k] * dt, lo), hi)
+            for k, lo, hi in zip(range(3), WORKSPACE_LO_M, WORKSPACE_HI_M, strict=True)
+        ]
+        self._flat_yaw = math.remainder(self._flat_yaw + w * dt, 2 * math.pi)
         self._flat_pose = top_down_pose(xyz, self._flat_yaw)
         self.controller.servo(self._flat_pose, np.array([v[0], v[1], v[2], 0.0, 0.0, w]))
-        grip = float(action[4])
+        grip = a[4]
         if grip > 0:
             lo, hi = self.FLAT_GRIP_RANGE_N
             force = lo + grip * (hi - lo)
@@ -695,27 +716,25 @@ class TaskCell:
     # -- observation pieces --------------------------------------------------------------------
     def proprio(self) -> NDArray[np.float32]:
         """Proprioception (see :data:`PROPRIO_DIM`)."""
-        q, qd, _ = self.robot.joint_state(copy=False)
-        tcp_xyz, yaw = self.robot.tcp_position_yaw()
-        out = np.concatenate(
-            [
-                q,
-                qd,
-                tcp_xyz,
-                [math.cos(yaw), math.sin(yaw)],
-                [
-                    self.robot.opening_m() / (2 * FINGER_TRAVEL_M),
-                    self.robot.measured_grip_force_n() / 100.0,
-                    self.robot.commanded_grip_force_n / 100.0
-                    if self.robot.gripper_closing
-                    else 0.0,
-                    min(self.elapsed_s / self.timeout_s, 1.0),
-                ],
-            ]
+        robot = self.robot
+        q, qd, _ = robot.joint_state(copy=False)
+        tcp_xyz, yaw = robot.tcp_position_yaw()
+        # One list of floats and one conversion (the numpy concatenate of eight pieces cost more).
+        values = q.tolist()
+        values += qd.tolist()
+        values += tcp_xyz
+        values += (
+            math.cos(yaw),
+            math.sin(yaw),
+            robot.opening_m() / (2 * FINGER_TRAVEL_M),
+            robot.measured_grip_force_n() / 100.0,
+            robot.commanded_grip_force_n / 100.0 if robot.gripper_closing else 0.0,
+            min(self.elapsed_s / self.timeout_s, 1.0),
         )
-        if not np.isfinite(out).all():
+        out = np.array(values, dtype=np.float32)
+        if not math.isfinite(sum(values)):
             out = np.nan_to_num(out, nan=0.0)
-        return out.astype(np.float32)
+        return out
 
     # -- checks --------------------------------------------------------------------------------
     def off_table(self, body_id: int) -> bool:

@@ -19,7 +19,9 @@ disturbances, all sensors and features on), ``flat_env_physics_ratio`` (the frac
 time spent in ``stepSimulation``, i.e. physics steps per env second divided by bare physics
 steps per second on the same states), ``flat_env_physics_ceiling_steps_per_s`` (the control
 rate a zero-overhead env would reach: bare physics rate / physics steps per control step) and
-``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates);
+``flat_env_driver_us_per_step`` (the scripted driver's own time, left out of the two rates;
+physics is every ``stepSimulation`` call of the env, the settling of the fresh server a reset
+builds included, and physics steps count each call's sub-steps);
 ``reset_s_<task>`` (mean wall seconds of one ``reset`` of each task's flat env after a first: a
 freshly built physics server per episode).
 

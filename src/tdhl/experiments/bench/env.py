@@ -13,15 +13,23 @@ on the very same states (so it is the fraction of the env's time that is physics
 zero overhead). ``flat_env_physics_ceiling_steps_per_s`` is the bare physics rate over the
 physics steps per control step: the control rate a zero-overhead env would reach on this
 machine.
+
+Physics time is every ``stepSimulation`` call the env makes, also those of the fresh physics
+server a reset builds (the scene settling before its snapshot: until issue 16 these counted as
+overhead), and physics steps count the sub-steps of each call (see :mod:`tdhl.sim.world`).
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from typing import Any
 
 import numpy as np
+import pybullet
 from numpy.typing import NDArray
+
+from tdhl.sim.client import substeps_of
 
 
 def _driver(obs: dict[str, NDArray[np.float32]], t_s: float) -> NDArray[np.float32]:
@@ -52,24 +60,32 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
 
     env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="default")
     world = env.unwrapped.task.cell.world  # type: ignore[attr-defined]
-    raw = world.client.stepSimulation
+    raw = pybullet.stepSimulation
     physics_s = [0.0]
     calls = [0]
     clock = time.perf_counter
 
-    def timed_step() -> Any:
+    def timed_step(*args: Any, physicsClientId: int = 0) -> Any:
         t0 = clock()
-        out = raw()
+        out = raw(*args, physicsClientId=physicsClientId)
         physics_s[0] += clock() - t0
-        calls[0] += 1
+        calls[0] += substeps_of(physicsClientId)  # physics steps, not calls (a call may sub-step)
         return out
+
+    def install(step: Any) -> None:
+        # The env's client caches its bound call; the servers a reset builds anew bind theirs
+        # from the module when they first step (their settling is physics too).
+        pybullet.stepSimulation = step
+        world.client.stepSimulation = functools.partial(
+            step, physicsClientId=world.client.client_id
+        )
 
     try:
         obs, _ = env.reset(seed=seed)
         for _ in range(20):  # warm-up: numba loads, first contacts
             obs, *_ = env.step(np.zeros(TaskCell.FLAT_ACTION_DIM, dtype=np.float32))
         obs, _ = env.reset(seed=seed)
-        world.client.stepSimulation = timed_step
+        install(timed_step)
         t_ep = 0.0
         env_s = driver_s = 0.0
         for _ in range(steps):
@@ -85,7 +101,7 @@ def flat_env_timings(steps: int = 1500, seed: int = 0) -> dict[str, Any]:
             driver_s += t1 - t0
         physics_steps = calls[0]
     finally:
-        world.client.stepSimulation = raw
+        install(raw)
         env.close()
     bare = physics_steps / physics_s[0]
     return {

@@ -65,6 +65,7 @@ def run_bench(quick: bool = False) -> dict[str, Any]:
     raw_step = pybullet.stepSimulation
 
     def bare(n: int) -> None:
+        world.set_chunk(1)  # one physics step per call (World.step may have left it sub-stepping)
         for _ in range(n):
             raw_step(physicsClientId=cid)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pybullet
@@ -552,37 +553,42 @@ def control_loop_timings(quick: bool = False) -> dict[str, float]:
         ctrl = CartesianController(robot)
         suite = TactileSuite.for_robot(world, robot, SuiteConfig(noise_snr_db=20.0))
         extractor = TactileFeatureExtractor()
-        world.remove_hook(HOOK_NAME)
-        hook = suite._on_physics_step
-        step = world.client.stepSimulation
-        sums = {"physics": 0.0, "sensing": 0.0, "lael": 0.0, "features": 0.0}
+        clock = time.perf_counter
+        timed = {"physics": 0.0, "sensing": 0.0}
 
-        def other_hooks() -> None:  # the LAEL's feed-forward torque re-application, etc.
-            for h in [h for _, h in world._hooks]:
-                h(world)
+        def timer(fn: Any, key: str) -> Any:
+            def call(*args: Any) -> Any:
+                t0 = clock()
+                out = fn(*args)
+                timed[key] += clock() - t0
+                return out
+
+            return call
+
+        # The suite's hook and chunk limit, and stepSimulation, timed where World.step calls them
+        # (so the loop sub-steps as it does in the envs: one call per tick in free space).
+        world.remove_hook(HOOK_NAME)
+        world.add_hook(
+            HOOK_NAME,
+            timer(suite._on_physics_step, "sensing"),
+            chunk_limit=timer(suite._chunk_limit, "sensing"),
+        )
+        world.client.stepSimulation = timer(world.client.stepSimulation, "physics")
+        sums = {"physics": 0.0, "sensing": 0.0, "lael": 0.0, "features": 0.0}
 
         warmup = 30
         for t in range(ticks + warmup):
             if t % 100 == 0:
                 x = 0.45 + 0.1 * ((t // 100) % 2)
                 ctrl.move_to(top_down_pose([x, 0.05, 0.25], 0.0), 0.2)
-            t0 = time.perf_counter()
+            timed["physics"] = timed["sensing"] = 0.0
+            t0 = clock()
             ctrl.tick()
-            lael = time.perf_counter() - t0
-            phys = sens = 0.0
-            for _ in range(ctrl.substeps):
-                a = time.perf_counter()
-                hook(world)
-                b = time.perf_counter()
-                other_hooks()
-                c = time.perf_counter()
-                step()
-                e = time.perf_counter()
-                world._step_count += 1  # the hooks read the clock like World.step would
-                world._version += 1  # and state caches (joints, fingers, TCP) key on this
-                sens += b - a
-                lael += c - b
-                phys += e - c
+            t1 = clock()
+            world.step(ctrl.substeps)  # physics, the suite's hook, the feed-forward's
+            t2 = clock()
+            phys, sens = timed["physics"], timed["sensing"]
+            lael = (t1 - t0) + (t2 - t1 - phys - sens)  # the feed-forward hook counts as LAEL
             a = time.perf_counter()
             frame = suite.read()
             b = time.perf_counter()
