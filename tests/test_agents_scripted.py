@@ -25,10 +25,16 @@ from tdhl.experiments.scripted_grid import format_summary, run_episode, run_scri
 from tdhl.sim.ur5e import FINGER_TRAVEL_M
 from tdhl.tasks.base import TaskError
 
+FLAT_TIMEOUT_S = 30.0
+
 
 @pytest.fixture(scope="module")
 def env() -> Iterator[Any]:
-    e = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none", surface="flat")
+    # The flat env's full-scale TCP speed (0.25 m/s) makes a flat pick take ~8 s: more than
+    # GraspPlace's option-level cycle budget (GraspPlaceTask.default_timeout_s).
+    e = gym.make(
+        "tdhl/GraspPlaceFlat-v0", disturbance="none", surface="flat", timeout_s=FLAT_TIMEOUT_S
+    )
     yield e
     e.close()
 
@@ -118,7 +124,7 @@ def test_the_policy_reads_only_observations(env: Any) -> None:
         obs, _, terminated, truncated, info = sealed.step(policy.act(dict(obs)))
         done = terminated or truncated
     assert info["success"], info
-    assert policy.log.grip_force_n == pytest.approx(40.0)  # the pads felt metal
+    assert policy.log.grip_force_n == pytest.approx(ScriptedConfig().metal_grip_force_n)  # metal
 
 
 def test_predict_follows_the_agent_protocol(env: Any) -> None:

@@ -13,10 +13,10 @@ metal, and the grip rises to a firm force → lift → transport above the targe
 → retreat, then hold still with the gripper open until the env ends the episode (the task
 declares success once the object rests on the target; a misplaced object runs into the time
 limit). Why the one tactile rule: GraspPlace's hidden conditions leave no single force that
-works — thin-walled variants are crushed from 14 N, an oily metal may need 24 N to be held — and
-metals, the objects that need the firm grip, are never thin-walled (a fixed 40 N grip crushed
-every thin-walled episode of the train set). ``ScriptedConfig(metal_grip_force_n=None)`` is the
-fixed-grip script.
+works — thin-walled variants are crushed from 14 N, an oily metal may need 39 N to be lifted —
+and metals, the objects that need the firm grip, are never thin-walled (a fixed firm grip
+crushes every thin-walled episode of the train set).
+``ScriptedConfig(metal_grip_force_n=None)`` is the fixed-grip script.
 
 Each move is a rest-to-rest straight line with the LAEL's own trapezoidal profile
 (:class:`~tdhl.control.trajectory.CartesianSegment`), fed to the env as per-tick velocities. The
@@ -94,28 +94,33 @@ class ScriptedConfig:
     so there is little room above 10 N. It carries every non-metal train object (the largest
     need, weight / 2μ, is 2.7 N) except the LDPE cone, whose sides (16°, tan 0.29) barely
     exceed its μ of 0.30, so that it wedges out of the pads during the lift (13 N holds it)."""
-    metal_grip_force_n: float | None = 40.0
+    metal_grip_force_n: float | None = 70.0
     """Grip force (N) once the pads feel metal (:attr:`metal_drop_k`): holds every train metal
-    with margin ≥ 1.6 under the thickest oily film (μ × 0.45: the largest need, weight / 2μ, is
-    24 N, a 0.26 kg bronze capsule), and metals are never thin-walled. None: no touch rule, the
-    grip stays at :attr:`grip_force_n` (a fixed grip, which cannot both hold oily metal and
-    spare a thin wall)."""
+    under the thickest oily film (μ × 0.3: the largest need, m (g + 1 m/s²) / 2μ, is 39 N, the
+    0.26 kg bronze capsule at μ 0.036; 70 N holds it 1.8 times over), and metals are never
+    thin-walled. None: no touch rule, the grip stays at :attr:`grip_force_n` (a fixed grip,
+    which cannot both hold oily metal and spare a thin wall)."""
     metal_drop_k: float = METAL_DROP_K
     """A pad cooling by more than this (K) within :attr:`feel_s` of contact means metal (the
     option-level scripted agent's threshold)."""
     feel_s: float = 0.3
     """How long the closed grip rests on the object before the script reads the pads'
     cooling (s)."""
-    approach_height_m: float = 0.12
-    """Height of the pre-grasp pose above the object's top (m)."""
+    approach_height_m: float = 0.03
+    """Height of the pre-grasp pose above the object's top (m): the fast approach ends there,
+    the slow descent covers the rest."""
     lift_height_m: float = 0.15
     """Lift of the grasp point during transport (m)."""
-    transport_speed_m_s: float = 0.25
-    """TCP speed during free-space moves (m/s; the flat env's full scale)."""
-    fine_speed_m_s: float = 0.08
-    """TCP speed near the table (m/s)."""
-    accel_m_s2: float = 1.0
-    """TCP acceleration of every move (m/s², the LAEL's limit)."""
+    transport_speed_m_s: float = 1.0
+    """TCP speed during free-space moves (m/s; the flat env's full scale, the UR5e's tool
+    limit)."""
+    fine_speed_m_s: float = 0.15
+    """TCP speed of the descent to the grasp (m/s)."""
+    vertical_speed_m_s: float = 0.5
+    """TCP speed of the lift and of the lowering to the target (m/s): a held object's own
+    moves, gentler than free space."""
+    accel_m_s2: float = 3.0
+    """TCP acceleration of every move (m/s², :data:`tdhl.control.lael.TOOL_ACCEL_LIMIT_M_S2`)."""
     pad_clearance_m: float = 0.004
     """Minimum gap between the pads' lower edge and the table (m)."""
     palm_clearance_m: float = 0.008
@@ -143,6 +148,7 @@ class ScriptedConfig:
             "lift_height_m",
             "transport_speed_m_s",
             "fine_speed_m_s",
+            "vertical_speed_m_s",
             "accel_m_s2",
             "close_timeout_s",
             "feel_s",
@@ -339,9 +345,9 @@ class ScriptedGraspPlace:
         moves = {
             "approach": (plan.above, cfg.transport_speed_m_s, "descend", "approach not reached"),
             "descend": (plan.grasp, cfg.fine_speed_m_s, "close", "grasp pose not reached"),
-            "lift": (plan.lift, cfg.fine_speed_m_s, "transport", None),
+            "lift": (plan.lift, cfg.vertical_speed_m_s, "transport", None),
             "transport": (plan.carry, cfg.transport_speed_m_s, "place", None),
-            "place": (plan.place, cfg.fine_speed_m_s, "release", None),
+            "place": (plan.place, cfg.vertical_speed_m_s, "release", None),
             "retreat": (plan.retreat, cfg.transport_speed_m_s, "done", None),
         }
         if phase in moves:

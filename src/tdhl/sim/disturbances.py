@@ -6,7 +6,8 @@ relative to the object, A the object's area projected normal to the wind. The wi
 an Ornstein–Uhlenbeck process (gusts) around a mean drawn per episode from the configured range,
 and the direction drifts slowly. Everything draws from the ``numpy.random.Generator`` passed in.
 
-A wind may blow on held objects only (:attr:`WindConfig.held_only`, the ``stress`` level): the
+A wind may blow on held objects only (:attr:`WindConfig.held_only`, the ``default`` and
+``stress`` levels): the
 drag then acts on an exposed body while it touches the robot (held, or pressed into a fixture),
 never on one resting on the table — the workpieces wait in a sheltered tray and the gusts come
 across the transport path. Without it, a 10 m/s wind blew light objects off the table before any
@@ -70,7 +71,8 @@ class WindConfig:
         DRAG_COEFFICIENT_RANGE.check("WindConfig.drag_coefficient", self.drag_coefficient)
 
 
-DEFAULT_WIND = WindConfig()
+DEFAULT_WIND = WindConfig(held_only=True)
+"""Default: 0–5 m/s (σ 1 m/s gusts) on whatever the robot holds."""
 STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0), gust_sigma_m_s=2.5, held_only=True)
 """Stress: strong gusty wind (7–10 m/s mean, σ 2.5 m/s gusts) on whatever the robot holds."""
 

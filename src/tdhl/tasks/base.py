@@ -625,7 +625,10 @@ class TaskCell:
     """Summed pressure per array above which the touch memory is refreshed (N)."""
 
     # -- flat low-level control -----------------------------------------------------------------
-    FLAT_SPEED_M_S = 0.25
+    FLAT_SPEED_M_S = 1.0
+    """Full-scale TCP speed of a flat action (m/s): the UR5e's tool limit, the pace the options
+    move at (issue 16; it was 0.25 m/s, so a flat agent could not finish a pick inside a task's
+    paper-pace time budget)."""
     FLAT_YAW_RATE_RAD_S = 1.5
     FLAT_GRIP_RANGE_N = (GRIP_FORCE_MIN_N, 90.0)
     """Grip force (N) as grip → 0⁺ and at grip = 1: the one source of the flat grip levels."""

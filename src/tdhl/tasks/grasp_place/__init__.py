@@ -5,7 +5,7 @@ code and option table (:mod:`.skills`) —, and its episode distribution and hid
 from tdhl.tasks.grasp_place.config import (
     FRAGILE_FORCE_RANGE_N,
     FRAGILE_PROBABILITY,
-    FRAGILE_STIFFNESS_SCALE,
+    METAL_SHARE,
     OILY_FRICTION_SCALE,
     GraspPlaceConfig,
     HiddenCondition,
@@ -16,24 +16,22 @@ from tdhl.tasks.grasp_place.skills import (
     GRASP_OPTIONS,
     GraspBelief,
     GraspSkills,
-    TruthFeed,
 )
 from tdhl.tasks.grasp_place.task import GEOMETRY_CLASSES, GraspPlaceTask, cell_touching
 
 __all__ = [
     "FRAGILE_FORCE_RANGE_N",
     "FRAGILE_PROBABILITY",
-    "FRAGILE_STIFFNESS_SCALE",
     "GEOMETRY_CLASSES",
     "GRASP_LEVELS_N",
     "GRASP_OPTIONS",
+    "METAL_SHARE",
     "OILY_FRICTION_SCALE",
     "GraspBelief",
     "GraspPlaceConfig",
     "GraspPlaceTask",
     "GraspSkills",
     "HiddenCondition",
-    "TruthFeed",
     "cell_touching",
     "hidden_variant",
 ]

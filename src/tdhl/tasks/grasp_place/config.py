@@ -9,9 +9,12 @@ agent side (``tdhl.tasks.grasp_place.skills``) reads none of this.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from tdhl.sim.catalog import Material, ObjectSpec
+
+GRAVITY_M_S2 = 9.81
 
 
 @dataclass(frozen=True)
@@ -48,15 +51,24 @@ class GraspPlaceConfig:
                 raise ValueError(f"GraspPlaceConfig.{name} must be positive")
 
 
+METAL_SHARE = 0.5
+"""Share of episodes whose object is a metal part, where the object set holds metals and
+others (the pick bin holds both in equal parts; within each, the object is uniform)."""
 FRAGILE_FORCE_RANGE_N = (14.0, 22.0)
-"""Damage force of a thin-walled variant (N), drawn per episode."""
-FRAGILE_STIFFNESS_SCALE = 0.3
-"""Thin walls are compliant: the contact stiffness the pressure arrays feel is scaled by this."""
-FRAGILE_PROBABILITY = 0.5
+"""Damage force of a thin-walled variant (N), drawn per episode: above it the shell dents or
+cracks. The light level (8 N, slip loop up to 10 N) stays below it with the closing impact;
+the medium level's start force (25 N) is above it."""
+FRAGILE_PROBABILITY = 0.85
 """Chance that a non-metal object is a thin-walled variant (metals never are)."""
-OILY_FRICTION_SCALE = (0.45, 0.6)
-"""Metal parts arrive with a film of cutting fluid: their μ is scaled by a factor drawn from this
-range (so the light grip no longer carries them; touch tells metal by its cooling)."""
+THIN_WALL_HOLD_MARGIN = 2.5
+"""Thin-walled variants are drawn only of parts whose lift (at the arm's 3 m/s²) the light
+level's start force carries this many times over (:func:`required_grip_n`), so that a light
+grip is the right one for every thin-walled episode: the closing impact, the slip loop's rise
+and a cone's flank friction (μ − tan α, a difference of two similar numbers) eat margin."""
+OILY_FRICTION_SCALE = (0.3, 0.45)
+"""Metal parts arrive with a film of cutting fluid: boundary lubrication scales their μ by a
+factor drawn from this range (pad on oily metal μ ≈ 0.04–0.13), so that no light grip carries
+them and the medium one only the lighter ones; touch tells metal by its cooling."""
 
 
 @dataclass(frozen=True)
@@ -71,19 +83,39 @@ class HiddenCondition:
 
 
 def hidden_variant(spec: ObjectSpec, condition: HiddenCondition) -> ObjectSpec:
-    """``spec`` under a hidden condition: thin walls (lower damage force, compliant contact)
-    and/or a fluid film (lower μ)."""
+    """``spec`` under a hidden condition: thin walls (a lower damage force) and/or a fluid
+    film (a lower μ).
+
+    A thin wall keeps the material's contact stiffness: at a few newtons a moulded shell is
+    as stiff under a pad as the solid part (its compliance shows only near the damage force),
+    so the pressure arrays alone cannot tell a thin-walled variant from a solid one."""
     if not condition.fragile and condition.friction_scale == 1.0:
         return spec
 
     def changed(material: Material) -> Material:
         if condition.fragile:
-            material = dataclasses.replace(
-                material,
-                max_force_n=condition.max_force_n,
-                stiffness=material.stiffness * FRAGILE_STIFFNESS_SCALE,
-            )
+            material = dataclasses.replace(material, max_force_n=condition.max_force_n)
         return dataclasses.replace(material, friction=material.friction * condition.friction_scale)
 
     parts = tuple(dataclasses.replace(p, material=changed(p.material)) for p in spec.parts)
     return dataclasses.replace(spec, parts=parts)
+
+
+def flank_friction(part_friction: float, shape: str, size: tuple[float, ...]) -> float:
+    """The friction coefficient a pair of parallel pads gets on a part: μ on a side that stands
+    square to them; on a cone's flank, tilted by its half-angle α, the squeeze pushes the part
+    out of the grip and leaves (μ − tan α) / (1 + μ tan α) (never below 0)."""
+    if shape != "cone":
+        return part_friction
+    tan_a = float(size[0]) / float(size[1])
+    return max(0.0, (part_friction - tan_a) / (1.0 + part_friction * tan_a))
+
+
+def required_grip_n(spec: ObjectSpec, accel_m_s2: float) -> float:
+    """The grip force (N) two pads need to lift ``spec`` at ``accel_m_s2`` (ground truth: the
+    task's and the oracle's, never the agent's): m (g + a) / (2 μ), μ the lowest flank
+    friction of its parts; inf where the flanks give no friction."""
+    mu = min(flank_friction(p.material.friction, p.shape, p.size) for p in spec.parts)
+    if mu <= 0.0:
+        return math.inf
+    return spec.mass_kg() * (GRAVITY_M_S2 + accel_m_s2) / (2.0 * mu)

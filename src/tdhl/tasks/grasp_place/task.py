@@ -2,26 +2,54 @@
 
 The scene (world, table, robot, LAEL, target zone, disturbances) is built on a fresh physics
 server for every episode after the first (``Task.restore_cell``) and restored from its clean
-snapshot, so an episode depends on its seed alone. An episode draws
-the object (from the set, or given), its hidden condition (thin walls, a fluid film), its pose
-in a 20×20 cm region, a target 15–30 cm away and, per disturbance level, the wind and a moving
-obstacle.
+snapshot, so an episode depends on its seed alone. An episode draws the object (metal with
+:data:`~tdhl.tasks.grasp_place.config.METAL_SHARE`, else one of the others, uniform within
+each), its hidden condition, its pose in a 20×20 cm region, a target 15–30 cm away and, per
+disturbance level, the wind and a moving obstacle.
+
+Hidden condition and the decision it makes (issue 16). Vision sees the shape, not the
+material, so it cannot choose the grip:
+
+* **Metal parts** come with a film of cutting fluid: μ × U(0.3, 0.45)
+  (:data:`~tdhl.tasks.grasp_place.config.OILY_FRICTION_SCALE`). No light grip (8 N, slip loop
+  to 10 N) lifts one; the medium level lifts the lighter ones; the firm one lifts all, and no
+  metal is damaged by it. *Temperature* shows metal: the pads cool by > 8.5 K within a touch
+  (metals 10.9–11.8 K, polymers and rubbers 4.9–6.6 K).
+* **Non-metal parts** are thin-walled with chance 0.85 (only parts whose lift the light grip
+  carries ≥ 2.5 times over: the others come solid): their damage force is U(14, 22) N, so the
+  medium (25 N) and firm (60 N) levels crush them, the light one carries them. The contact
+  stiffness is the solid part's: *pressure* shows no difference at a touch.
+
+A wrong grip costs: too firm on a thin wall crushes it (episode over); too light on an oily
+metal lifts nothing — the grasp option lifts 15 cm at pace before it judges its hold, and the
+way back and a second grasp (≈ 1.6 s) do not fit in the cell's cycle budget of
+:attr:`GraspPlaceTask.default_timeout_s` = 4.5 s, while one pick-and-place at the arm's pace
+takes 3–3.7 s and a probe first (3 N touch, 0.3 s, the fingers stay on the object) ~0.3 s
+more. So no fixed option or open-loop plan solves more than about the larger class: "light"
+fails the metals, "firm"/"medium" crush the thin walls, and the ladder "light, then firm"
+misses the budget on every metal. The rule that solves it reads temperature: probe, metal →
+firm, else light (pressure alone cannot tell the classes apart); and texture where vision says
+cone: a cone whose flanks slide in the stroke probe (LDPE: μ 0.30 on 16° flanks) is never
+thin-walled and needs a firm grip, which a light first try could not learn within the budget.
 
 Success is judged from ground truth — this is the task's job, agents never see it: the object
 rests within 2 cm of the target, released, was never dropped, the peak pad contact force stayed
-below the object's ``max_force_n``, all within 30 s. The task's tick listener keeps that
-bookkeeping (lifted, dropped, the episode metrics); its :attr:`~GraspPlaceTask.terminations`
-end an episode early.
+below the object's ``max_force_n``, all within the time limit. The task's tick listener keeps
+that bookkeeping (lifted, dropped, the episode metrics); its
+:attr:`~GraspPlaceTask.terminations` end an episode early. A set-down on purpose (the
+``regrasp`` option: the phase goes from ``held`` back to ``pick``) clears the lift, so a
+later loss is not a drop.
 
 Slopes: at the ``default`` and ``stress`` levels a share of the episodes
 (``tdhl.tasks.scenarios``' ``slope_share``, or :attr:`GraspPlaceConfig.slope_probability`)
 puts the object on a 5–15° plate instead of the table. The vision stand-in reports the plate's
 normal (the plane under the object); the options (``tdhl.tasks.grasp_place.skills``) grasp
-along it.
+along it. Cones always stand on the table (their flank friction leaves no margin on a plate).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, ClassVar
 
@@ -57,15 +85,30 @@ from tdhl.tasks.base import (
 from tdhl.tasks.grasp_place.config import (
     FRAGILE_FORCE_RANGE_N,
     FRAGILE_PROBABILITY,
+    METAL_SHARE,
     OILY_FRICTION_SCALE,
+    THIN_WALL_HOLD_MARGIN,
     GraspPlaceConfig,
     HiddenCondition,
     hidden_variant,
+    required_grip_n,
 )
-from tdhl.tasks.grasp_place.skills import GRASP_OPTIONS, GraspBelief, GraspSkills, TruthFeed
+from tdhl.tasks.grasp_place.skills import (
+    GRASP_LEVELS_N,
+    GRASP_OPTIONS,
+    GraspBelief,
+    GraspSkills,
+)
 from tdhl.tasks.metrics import MetricsRecorder
 from tdhl.tasks.reward import GRASP_WEIGHTS, RewardWeights
 from tdhl.tasks.scenarios import scenario
+
+WRIST_SPEED_RAD_S = 2.0
+"""Rotation speed of the TCP about its axes in this task's moves (rad/s). A pick turns the wrist
+by up to π/2, which at the LAEL's default of 1.5 rad/s is the slowest part of a 1 m/s approach;
+the UR5e's wrist joints turn at up to π rad/s, but a 1 m/s carry around the base already makes
+the wrist-3 joint counter-rotate, so that at 2 rad/s it touches its limit for a few ticks in some
+picks (the arm's joint-speed clamp takes it; tracking error measured ≤ 2.4 mm)."""
 
 GEOMETRY_CLASSES = (
     "box",
@@ -131,9 +174,13 @@ class GraspPlaceTask(Task):
     skills: GraspSkills
     """The agent side: belief and option code (built once, given a new belief per episode)."""
 
+    default_timeout_s: ClassVar[float] = 4.5
+    """The cell's cycle time (s): one pick-and-place at the arm's pace takes 3–3.7 s, a probe
+    first ~0.3 s more; a grasp that did not lift (15 cm up and back, open, close again) ~1.6 s,
+    which no episode can afford on top of a probe or of a second wrong grasp."""
     DROP_HEIGHT_M = 0.02
     DROP_TICKS = 10
-    LIFT_CLEARANCE_M = 0.05
+    LIFT_CLEARANCE_M = 0.03
     SLOPE_SIZE_M = 0.12
     """Side of the inclined plate (m): the object's footprint with margin, so the target
     (15–30 cm away) is always on the flat table."""
@@ -155,6 +202,8 @@ class GraspPlaceTask(Task):
         super().__init__(settings or TaskSettings())
         self.config = config or GraspPlaceConfig()
         self._cell = self._build_cell()
+        ctrl = self._cell.controller
+        ctrl.config = dataclasses.replace(ctrl.config, max_angular_speed_rad_s=WRIST_SPEED_RAD_S)
         self.builder = BodyBuilder(self._cell.world)
         self.target = build_target_zone(self._cell.world, (0.5, 0.15))
         self._slope_body: int | None = None
@@ -174,15 +223,18 @@ class GraspPlaceTask(Task):
         self._untouched_ticks = 0
         self._release = ReleaseWatch()
         self.begin_episode(0, "pick")
-        self.skills = GraspSkills(
-            self._cell,
-            TruthFeed(
-                object_lifted=self._object_lifted,
-                forget_lift=self._forget_lift,
-                object_bottom_z_m=self._bottom_z_m,
-            ),
-            self.episode,
-        )
+        self._last_phase = self.episode.phase
+        self.skills = GraspSkills(self._cell, self.episode)
+
+    def _draw_spec(self, rng: np.random.Generator) -> ObjectSpec:
+        """The episode's object from the set: metal with :data:`METAL_SHARE` (uniform within
+        the metals, and within the others), where the set holds both; else uniform."""
+        specs = self._cell.specs
+        metals = [s for s in specs if s.material.material_class == "metal"]
+        others = [s for s in specs if s.material.material_class != "metal"]
+        pick_metal = bool(rng.random() < METAL_SHARE)
+        pool = (metals if pick_metal else others) if metals and others else list(specs)
+        return pool[int(rng.integers(len(pool)))]
 
     def _slope_share(self) -> float:
         """Probability that an episode draws the slope."""
@@ -207,11 +259,15 @@ class GraspPlaceTask(Task):
             self._obj = None
         self.restore_cell(seed)
         if spec is None:
-            spec = cell.specs[int(rng.integers(len(cell.specs)))]
+            spec = self._draw_spec(rng)
         if self.settings.material_randomization:  # before the hidden condition, which acts on it
             spec = randomize_spec(spec, self.streams.rng(seed, "materials"))
         metal = spec.material.material_class == "metal"
-        fragile = (not metal) and bool(rng.random() < FRAGILE_PROBABILITY)
+        # Thin walls only on parts a light grip carries (THIN_WALL_HOLD_MARGIN): every episode
+        # stays solvable (an LDPE cone's flanks, 16° at μ 0.30, need a firm grip).
+        lift_n = required_grip_n(spec, GraspSkills.FAST_ACCEL_M_S2)
+        thin_ok = not metal and lift_n * THIN_WALL_HOLD_MARGIN <= GRASP_LEVELS_N["light"][0]
+        fragile = thin_ok and bool(rng.random() < FRAGILE_PROBABILITY)
         max_force = (
             float(rng.uniform(*FRAGILE_FORCE_RANGE_N)) if fragile else spec.material.max_force_n
         )
@@ -252,12 +308,8 @@ class GraspPlaceTask(Task):
         self._dropped = False
         self._untouched_ticks = 0
         self._release = ReleaseWatch()
-        self.skills.begin(
-            self.episode,
-            GraspBelief(
-                estimate=estimate, target_xy=self.target_xy, plate_normal=self._slope_normal
-            ),
-        )
+        self._last_phase = self.episode.phase
+        self.skills.begin(self.episode, GraspBelief(estimate=estimate, target_xy=self.target_xy))
         self._start_dist = self._object_target_dist()
 
     def privileged(self) -> dict[str, Any]:
@@ -274,6 +326,7 @@ class GraspPlaceTask(Task):
             "mass_kg": mass,
             "max_force_n": self.condition.max_force_n,
             "fragile": self.condition.fragile,
+            "lift_grip_n": required_grip_n(self.spec, GraspSkills.FAST_ACCEL_M_S2),
             "position_m": np.asarray(pos),
             "orientation_xyzw": np.asarray(quat),
             "target_xy": self.target_xy,
@@ -303,6 +356,11 @@ class GraspPlaceTask(Task):
         scripted policy reads it)."""
         return self.skills.belief.probes
 
+    @property
+    def failed_grasps(self) -> int:
+        """Grasps this episode that did not lift the object (the agent's own history)."""
+        return self.skills.belief.failed_grasps
+
     def done(self) -> bool:
         return self.episode.done
 
@@ -321,7 +379,14 @@ class GraspPlaceTask(Task):
         plate_yaw = float(srng.uniform(-math.pi, math.pi))
         on_slope = self._slope_body is not None and bool(srng.random() < self._slope_share())
         mu = min(part.material.friction for part in self.spec.parts) * SLOPE_FRICTION
-        if on_slope and mu >= math.tan(math.radians(angle)) + self.SLOPE_FRICTION_MARGIN:
+        # Cones stay on the table: their flank friction (μ − tan α) is small already, and on a
+        # 7–11° plate the privileged oracle's grasps lost them (measured, issue 16).
+        cone = any(part.shape == "cone" for part in self.spec.parts)
+        if (
+            on_slope
+            and not cone
+            and mu >= math.tan(math.radians(angle)) + self.SLOPE_FRICTION_MARGIN
+        ):
             assert self._slope_body is not None
             slope = move_slope(world, self._slope_body, angle, xy, plate_yaw, self.SLOPE_SIZE_M)
             plane_quat = world.client.getBasePositionAndOrientation(self._slope_body)[1]
@@ -348,12 +413,6 @@ class GraspPlaceTask(Task):
         z = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)[0][2]
         return float(z) + float(self._obj.box_lo_m[2])
 
-    def _object_lifted(self) -> bool:
-        return self._lifted
-
-    def _forget_lift(self) -> None:
-        self._lifted = False
-
     def _object_target_dist(self) -> float:
         assert self._obj is not None
         pos, _ = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)
@@ -366,6 +425,10 @@ class GraspPlaceTask(Task):
         force = frame.truth.normal_force_n
         touching = bool((force > CONTACT_FORCE_N).all())
         bottom = self._bottom_z_m()
+        phase = self.episode.phase
+        if self._last_phase == "held" and phase == "pick":
+            self._lifted = False  # set down on purpose (regrasp): a later loss is no drop
+        self._last_phase = phase
         if bottom > self._support_z_m + self.LIFT_CLEARANCE_M and touching:
             self._lifted = True
         holding = cell.robot.gripper_closing
