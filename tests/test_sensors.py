@@ -444,7 +444,14 @@ def test_slip_loop_law_and_bounds() -> None:
         loop = SlipLoop(held.robot, SlipLoopConfig(max_force_n=100.0))
         loop.reset(40.0)
         assert loop.update(0.0) == 40.0  # below τ it relaxes, but never below the start
-        assert loop.update(2.2) == pytest.approx(40.0 + 0.1 * 2.0**2)  # eq. 7
+        # eq. 7 at 1 kHz: ten steps of beta (delta - tau)^2 per 100 Hz tick
+        assert loop.update(2.2) == pytest.approx(40.0 + 10 * 0.1 * 2.0**2)
+        one = SlipLoop(held.robot, SlipLoopConfig(max_force_n=100.0, steps_per_tick=1))
+        one.reset(40.0)
+        assert one.update(2.2) == pytest.approx(40.0 + 0.1 * 2.0**2)
+        # relaxing below tau: ten steps down, never below the start
+        assert loop.update(0.0) == pytest.approx(44.0 - 10 * 0.1 * 0.2**2)
+        loop.reset(40.0)
         assert loop.update(50.0) == 100.0  # capped
         assert held.robot.commanded_grip_force_n == pytest.approx(100.0)
         with pytest.raises(ValueError, match="max_force_n"):
