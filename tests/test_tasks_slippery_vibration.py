@@ -13,9 +13,10 @@ from tdhl.envs.core import FlatEnv, OptionEnv
 from tdhl.sim.scenes import DishConfig
 from tdhl.tasks.base import TaskSettings
 from tdhl.tasks.slippery_vibration import (
-    BallVariant,
+    BallKind,
     SlipperyVibrationConfig,
     SlipperyVibrationTask,
+    SurfaceConfig,
 )
 
 
@@ -43,12 +44,12 @@ def _after(task: SlipperyVibrationTask, event: str, ticks: int) -> tuple[object,
     return (event, ticks, pos, felt)
 
 
-def _seed_of(task: SlipperyVibrationTask, variant: str) -> int:
+def _seed_of(task: SlipperyVibrationTask, kind: str, frosted: bool = False) -> int:
     for seed in range(40):
         task.reset(seed)
-        if task.condition.variant == variant:
+        if task.condition.kind == kind and task.condition.frosted == frosted:
             return seed
-    raise AssertionError(f"no {variant} ball in seeds 0..39")
+    raise AssertionError(f"no {kind} ball (frosted={frosted}) in seeds 0..39")
 
 
 def test_seeded_reset_gives_identical_episodes(task: SlipperyVibrationTask) -> None:
@@ -63,16 +64,17 @@ def test_seeded_reset_gives_identical_episodes(task: SlipperyVibrationTask) -> N
     assert _fingerprint(task) == first
     outcome = task.run_option(task.option_index("probe_press"))
     assert _after(task, outcome.event, outcome.ticks) == after
-    variants = set()
+    kinds = set()
     for seed in range(12):
         task.reset(seed)
         h = task.condition
-        variants.add(h.variant)
-        assert 0.1 <= h.friction <= 0.2 and 5.0 <= h.frequency_hz <= 20.0
+        kinds.add((h.kind, h.frosted))
+        mu = (0.06, 0.075) if h.frosted else (0.12, 0.20)
+        assert mu[0] <= h.friction <= mu[1] and 5.0 <= h.frequency_hz <= 20.0
         assert 0.001 <= h.amplitude_m <= 0.003
         dist = np.hypot(*(np.asarray(task.cup_xy) - np.asarray(task.config.platform_centre_xy)))
         assert 0.15 <= dist <= 0.30
-    assert variants == {"solid", "hollow", "thin"}
+    assert kinds == {("glass", False), ("steel", False), ("steel", True)}
 
 
 def test_observation_has_no_privileged_state(task: SlipperyVibrationTask) -> None:
@@ -94,14 +96,15 @@ def test_oracle_episode_succeeds(task: SlipperyVibrationTask) -> None:
     info = task.episode_info()
     assert info["success"], info["reason"]
     assert events == ["lifted", "held", "placed"]
-    assert info["held_s"] >= 3.0 and info["lift_m"] >= 0.10
+    assert info["held_s"] >= task.config.hold_s and info["lift_m"] >= 0.10
+    assert info["time_s"] < 6.0  # paper pace
     assert info["peak_force_n"] < task.condition.damage_force_n
 
 
 def test_crushing_option_fails_naming_the_force(task: SlipperyVibrationTask) -> None:
-    seed = _seed_of(task, "thin")
+    seed = _seed_of(task, "glass")
     task.reset(seed)
-    outcome = task.run_option(task.option_index("grasp_firm_fixed"))
+    outcome = task.run_option(task.option_index("grasp_medium_fixed"))
     assert task.done() and outcome.r_high == -1.0 and outcome.r_state == -0.5
     reason = task.episode_info()["reason"]
     assert "crushed" in reason and "N >= damage force" in reason
@@ -125,14 +128,14 @@ def test_scripted_choice_reads_the_observation(task: SlipperyVibrationTask) -> N
 
 
 def test_bad_config_is_a_clear_error() -> None:
-    with pytest.raises(ValueError, match="friction"):
-        SlipperyVibrationConfig(friction=(0.3, 0.1))
+    with pytest.raises(ValueError, match="wet_friction"):
+        SurfaceConfig(wet_friction=(0.3, 0.1))
     with pytest.raises(ValueError, match="probabilities"):
         SlipperyVibrationConfig(
-            variants=(BallVariant("solid", 0.5, None, (2500, 2500), (60, 60), 1),)
+            kinds=(BallKind("x", 0.5, None, (0.001, 0.001), (2500, 2500), 0.0, (60, 60), 0.0),)
         )
-    with pytest.raises(ValueError, match="stiffness_scale"):
-        BallVariant("x", 1.0, None, (2500, 2500), (60, 60), 0.0)
+    with pytest.raises(ValueError, match="frosted_probability"):
+        BallKind("x", 1.0, None, (0.001, 0.001), (2500, 2500), 0.0, (60, 60), 1.5)
     with pytest.raises(ValueError, match="rise_m"):
         DishConfig(rise_m=0.2)
     with pytest.raises(ValueError, match="cup_distance_m"):

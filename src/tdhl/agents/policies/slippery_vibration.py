@@ -1,95 +1,72 @@
-"""SlipperyVibration choices of the oracle (privileged) and the scripted controller (touch)."""
+"""SlipperyVibration choices of the oracle (privileged) and the scripted controller (touch).
+
+The decision (docs/design.md §5.3, :mod:`tdhl.tasks.slippery_vibration`): a glass globe must be
+grasped light with the slip loop (firmer grips break it; a fixed light grip slips once the pads
+have melted a frosted one's frost), a steel ball firmly (a light grip drops it once the frost has
+melted, or slips at the lift when it is wet). What tells them apart is the pads' temperature
+drop on touch: glass and stainless differ fivefold in effusivity.
+"""
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from tdhl.agents.policies import tactile_feature
 from tdhl.tasks.base import Task
-from tdhl.tasks.slippery_vibration import GRIP_LEVELS_N
 
-HOLD_MARGIN = 1.4
-"""Oracle: the start force must carry the weight m·g/(2μ) this many times over."""
-CRUSH_MARGIN = 1.5
-"""Oracle: the highest force a grasp may reach must stay this factor below the damage force (a
-ball rattling on the shaker between closing pads spikes a 3 N grip to ~4.6 N)."""
+FRAGILE_GRASP = "grasp_light_adaptive"
+"""A glass globe: start at the gripper's floor, let the slip loop follow the melt (cap 5.5 N)."""
+STRONG_GRASP = "grasp_firm_adaptive"
+"""A steel ball: 12 N, and the slip loop up to 22 N as the pads melt its frost."""
 
 
 def oracle_choice(task: Task) -> str:
-    """Knows mass, friction and damage force: the lightest level that holds and does not crush."""
+    """Knows the ball's kind: the light adaptive grasp for glass, the firm one for steel."""
     phase = task.phase
-    truth = task.privileged()
-    damage = float(truth["max_force_n"])
     if phase == "held":
-        cap = GRIP_LEVELS_N[str(truth["grip_level"])][1]
-        return "hold_adaptive" if CRUSH_MARGIN * cap < damage else "hold_rigid"
+        return "hold_adaptive"
     if phase == "carry":
         return "place"
-    need = HOLD_MARGIN * float(truth["hold_force_n"])
-    for level, (force, cap) in GRIP_LEVELS_N.items():
-        if force < need or CRUSH_MARGIN * force >= damage:
-            continue
-        return f"grasp_{level}_{'adaptive' if CRUSH_MARGIN * cap < damage else 'fixed'}"
-    return "grasp_light_fixed"  # nothing is safe on both counts: prefer not crushing
+    return FRAGILE_GRASP if task.privileged()["kind"] == "glass" else STRONG_GRASP
 
 
-THIN_INDEX = 0.0385
-"""Scripted: contact stiffness index (mean pad pressure in MPa / √(pad force in N)) below which
-the ball is a thin-walled shell. The index is ∝ √k of the pad layer and ball in series (Winkler
-contact with a sphere); measured after probe_lift at 20 dB: thin 0.033–0.036, hollow ≈ 0.044,
-solid 0.048–0.056 (0.085 while slipping)."""
-HOLLOW_INDEX = 0.0465
-"""Scripted: below this index (and above :data:`THIN_INDEX`) the ball is hollow (compliant but
-not fragile at 3 N); at or above it, solid. Set nearer the hollow side: mistaking a solid ball
-for a hollow one costs a slip and a retry, the converse crushes it."""
-SLIP_PEAK_N = 0.15
-"""Scripted: a slip degree δ peak above this (N) while the pads lifted the ball means the grip
-was too light for its weight (the suite's δ is ≈ μ·F_n while sliding, ~0 while sticking)."""
-TOUCH_N = 0.5
-"""Scripted: summed pad force (N) below which the touch memory holds nothing yet."""
+STEEL_DROP_BANDS_K: tuple[tuple[float, float], ...] = ((9.2, 16.0), (28.5, 60.0))
+"""Scripted: pad temperature drops (K, the set point 33 °C less the contact reading) that say
+steel. The drop is (33 °C − T_ball)·e_ball/(e_ball + e_pad): a room-temperature (21.5–22.5 °C)
+glass globe gives 7.7–8.5 K, a steel ball 9.8–10.8 K; a frosted (−2…−1 °C) glass globe
+25.1–25.8 K, a steel ball 31.9–32.8 K. The band edges sit between the two kinds' ranges."""
+NO_TOUCH_DROP_K = 1.0
+"""Scripted: a drop below this (K) is no touch yet (every ball drops the pads by ≥ 7.7 K)."""
 
 
-def stiffness_index(task: Task, obs: dict[str, Any]) -> float | None:
-    """Mean pad pressure (MPa) / √(mean pad force (N)) of the touch in ``obs``; None if no
-    pressure modality or no touch."""
-    values = [
-        (
-            tactile_feature(task, obs, f"pad{i}.mean_mpa"),
-            tactile_feature(task, obs, f"pad{i}.force_n"),
-        )
-        for i in (0, 1)
-    ]
-    pairs = [(p, f) for p, f in values if p is not None and f is not None]
-    if not pairs:
+def temperature_drop_k(task: Task, obs: dict[str, Any]) -> float | None:
+    """Mean of the two pads' temperature drops (K) of the touch in ``obs``; None without the
+    temperature modality (its features read None) or before a touch."""
+    drops = [tactile_feature(task, obs, f"pad{i}.drop_k") for i in (0, 1)]
+    values = [d for d in drops if d is not None]
+    if not values:
         return None
-    pressure = sum(p for p, _ in pairs) / len(pairs)
-    force = sum(f for _, f in pairs) / len(pairs)
-    if force < TOUCH_N:
+    if max(values) < NO_TOUCH_DROP_K:
         return None
-    return pressure / math.sqrt(force)
+    return sum(values) / len(values)
 
 
 def scripted_choice(task: Task, obs: dict[str, Any]) -> str:
-    """Heft first, then grip by feel: a thin shell gets the light grip, a stiff ball that slipped
-    (or any solid-feeling one) the firm grip, a hollow one the light grip with the slip loop.
+    """Touch first (probe_press), then grasp by the temperature drop: steel firm, glass light
+    with the slip loop. Without the temperature modality it cannot tell the kinds apart and
+    takes the light adaptive grasp (it breaks nothing; it loses the steel balls).
 
     Stateless over the observation: the option-level env's touch memory holds the features of
-    the last touch (a probe, a grasp that slipped, the grip being held).
+    the last touch (a probe, the grip being held).
     """
-    index = stiffness_index(task, obs)
-    slip = tactile_feature(task, obs, "slip.peak")
     if task.phase == "held":
-        # The light level's slip-loop cap (4 N) is above a thin shell's lowest damage force.
-        return "hold_rigid" if index is not None and index < THIN_INDEX else "hold_adaptive"
+        return "hold_adaptive"
     if task.phase == "carry":
         return "place"
-    if index is None:
-        if "pressure" not in task.cell.feature_slices:
-            return "grasp_medium_adaptive"  # blind to compliance: the compromise grip
-        return "probe_lift"
-    if index < THIN_INDEX:
-        return "grasp_light_fixed"
-    if (slip is not None and slip > SLIP_PEAK_N) or index >= HOLLOW_INDEX:
-        return "grasp_firm_adaptive"
-    return "grasp_light_adaptive"
+    if tactile_feature(task, obs, "pad0.drop_k") is None:
+        return FRAGILE_GRASP  # no temperature modality: blind to the kind
+    drop = temperature_drop_k(task, obs)
+    if drop is None:
+        return "probe_press"
+    steel = any(lo <= drop < hi for lo, hi in STEEL_DROP_BANDS_K)
+    return STRONG_GRASP if steel else FRAGILE_GRASP

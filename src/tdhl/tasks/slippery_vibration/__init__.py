@@ -2,11 +2,11 @@
 (:mod:`.config`) and its options (:mod:`.skills`)."""
 
 from tdhl.tasks.slippery_vibration.config import (
-    BALL_VARIANTS,
-    CATALOG_DAMAGE_SPREAD,
-    BallVariant,
+    BALL_KINDS,
+    BallKind,
     HiddenBall,
     SlipperyVibrationConfig,
+    SurfaceConfig,
     ball_variant_spec,
     draw_ball,
     shell_inertia_kg_m2,
@@ -22,18 +22,18 @@ from tdhl.tasks.slippery_vibration.skills import (
 from tdhl.tasks.slippery_vibration.task import SlipperyVibrationTask
 
 __all__ = [
-    "BALL_VARIANTS",
-    "CATALOG_DAMAGE_SPREAD",
+    "BALL_KINDS",
     "GRASP_MODES",
     "GRIP_LEVELS_N",
     "PROBE_FORCE_N",
     "SV_OPTIONS",
-    "BallVariant",
+    "BallKind",
     "HiddenBall",
     "SlipperyVibrationBelief",
     "SlipperyVibrationConfig",
     "SlipperyVibrationSkills",
     "SlipperyVibrationTask",
+    "SurfaceConfig",
     "ball_variant_spec",
     "draw_ball",
     "shell_inertia_kg_m2",

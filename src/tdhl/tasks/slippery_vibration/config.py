@@ -1,9 +1,28 @@
-"""SlipperyVibration's episode distribution: the hidden ball variants, the config, and the draw.
+"""SlipperyVibration's episode distribution: the hidden ball kinds, its surface state, the draw.
 
 What vision cannot see about an episode (docs/design.md §5.3) is drawn here from the scene
 stream and the vibration stream (:func:`draw_ball`) and kept in a :class:`HiddenBall`; the
 task (:mod:`.task`) builds the body and the suite from the variant spec
 (:func:`ball_variant_spec`) so the pads feel what the physics does.
+
+The design (the task module's docstring says what each choice costs and why no fixed option
+or sequence solves it):
+
+* **kind** (:data:`BALL_KINDS`): two look-alike polished spheres of r = 20 mm — a water-filled
+  blown-glass globe (p = 0.4; 0.4–0.7 mm wall, 36–41 g, breaks at 6.5–8.5 N of pad force) or a
+  solid chrome-steel ball (p = 0.6; 260–265 g, cannot be crushed by the gripper). Both are far
+  stiffer than the pad's silicone skin (a filled shell is stiffened by its incompressible fill),
+  so the pressure arrays see the same contact, and both are polished alike (the texture channel
+  sees the same surface); what tells them apart is the effusivity the heated pads feel (glass
+  1403, stainless 7493 W·s^0.5/(m²·K)): the temperature modality.
+* **surface** (:class:`SurfaceConfig`): at room temperature (21.5–22.5 °C) a ball is wet
+  (μ 0.12–0.20). A steel ball comes frosted from a chiller at −2…−1 °C with its kind's
+  ``frosted_probability`` (0.7; a water-filled globe never: its fill would freeze): dry frost
+  grips (μ 0.55–0.65), but the heated pads (33 °C) melt it where they press: after 0.5–0.7 s of
+  contact μ falls towards that of wet ice (0.06–0.075), time constant 0.5–0.7 s of contact. The
+  interface temperature on steel at −1.5 °C stays above 0 °C (≈ 0.7 °C), so the frost melts.
+  The ball's coldness is again what the temperature modality reads: a frosted steel ball drops
+  the pad by ~32 K, a room-temperature one by ~10.3 K, a glass globe by ~8 K.
 """
 
 from __future__ import annotations
@@ -14,11 +33,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tdhl.sim.catalog import ObjectSpec
+from tdhl.sim.catalog import Material, ObjectSpec
 from tdhl.sim.scenes import DishConfig
 from tdhl.tasks.base import TaskError
 
 GRAVITY_M_S2 = 9.81
+WATER_DENSITY_KG_M3 = 1000.0
 
 
 def _check_range(owner: str, name: str, value: tuple[float, float], lo: float = 0.0) -> None:
@@ -28,58 +48,113 @@ def _check_range(owner: str, name: str, value: tuple[float, float], lo: float = 
 
 
 @dataclass(frozen=True)
-class BallVariant:
-    """One hidden kind of glass ball: its wall, density and damage force."""
+class BallKind:
+    """One hidden kind of ball: its shell material, wall, fill and damage force."""
 
     name: str
-    """Label (``solid``, ``hollow``, ``thin``), reported in the episode info."""
+    """Label (``glass``, ``steel``), reported in the episode info."""
     probability: float
-    """Chance of this variant per episode (the variants' chances must sum to 1)."""
-    wall_m: tuple[float, float] | None
-    """Range of the wall thickness (m); None: a solid ball."""
-    density_kg_m3: tuple[float, float]
-    """Range of the glass density (kg/m³): 2500 soda-lime … 4500 lead crystal."""
-    damage_force_n: tuple[float, float] | None
-    """Range of the pad force at which the ball breaks (N); None: the catalog's ``max_force_n``
-    ± :data:`CATALOG_DAMAGE_SPREAD`."""
-    stiffness_scale: float
-    """Contact stiffness relative to the catalog's solid glass (thin shells bend)."""
+    """Chance of this kind per episode (the kinds' chances must sum to 1)."""
+    material: str | None
+    """Catalog material of the shell (None: the task's base ball's own, glass)."""
+    wall_m: tuple[float, float]
+    """Range of the wall thickness (m)."""
+    shell_density_kg_m3: tuple[float, float]
+    """Range of the shell's density (kg/m³)."""
+    fill_density_kg_m3: float
+    """Density of what fills the shell (kg/m³): water 1000, air 0."""
+    damage_force_n: tuple[float, float]
+    """Range of the pad force at which the ball breaks (N)."""
+    frosted_probability: float
+    """Chance that a ball of this kind comes frosted from the chiller (a water-filled globe
+    never does: its fill would freeze and burst it)."""
 
     def __post_init__(self) -> None:
-        owner = f"BallVariant({self.name!r})"
-        if not 0.0 <= self.probability <= 1.0:
-            raise ValueError(f"{owner}.probability must be in [0, 1], got {self.probability}")
-        if self.wall_m is not None:
-            _check_range(owner, "wall_m", self.wall_m)
-            if self.wall_m[0] <= 0:
-                raise ValueError(f"{owner}.wall_m must be positive, got {self.wall_m}")
-        _check_range(owner, "density_kg_m3", self.density_kg_m3)
-        if self.density_kg_m3[0] <= 0:
-            raise ValueError(f"{owner}.density_kg_m3 must be positive, got {self.density_kg_m3}")
-        if self.damage_force_n is not None:
-            _check_range(owner, "damage_force_n", self.damage_force_n)
-            if self.damage_force_n[0] <= 0:
-                raise ValueError(
-                    f"{owner}.damage_force_n must be positive, got {self.damage_force_n}"
-                )
-        if not 0.0 < self.stiffness_scale <= 1.0:
+        owner = f"BallKind({self.name!r})"
+        for name in ("probability", "frosted_probability"):
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ValueError(f"{owner}.{name} must be in [0, 1], got {value}")
+        _check_range(owner, "wall_m", self.wall_m)
+        if self.wall_m[0] <= 0:
+            raise ValueError(f"{owner}.wall_m must be positive, got {self.wall_m}")
+        _check_range(owner, "shell_density_kg_m3", self.shell_density_kg_m3)
+        if self.shell_density_kg_m3[0] <= 0:
             raise ValueError(
-                f"{owner}.stiffness_scale must be in (0, 1], got {self.stiffness_scale}"
+                f"{owner}.shell_density_kg_m3 must be positive, got {self.shell_density_kg_m3}"
             )
+        if not (math.isfinite(self.fill_density_kg_m3) and self.fill_density_kg_m3 >= 0):
+            raise ValueError(
+                f"{owner}.fill_density_kg_m3 must be >= 0, got {self.fill_density_kg_m3}"
+            )
+        _check_range(owner, "damage_force_n", self.damage_force_n)
+        if self.damage_force_n[0] <= 0:
+            raise ValueError(f"{owner}.damage_force_n must be positive, got {self.damage_force_n}")
 
 
-CATALOG_DAMAGE_SPREAD = 0.15
-"""Relative spread of a solid ball's damage force around the catalog's (glass: 60 N → 51–69 N)."""
-
-BALL_VARIANTS: tuple[BallVariant, ...] = (
-    BallVariant("solid", 0.5, None, (3000.0, 4500.0), None, 1.0),
-    BallVariant("hollow", 0.08, (0.0015, 0.003), (2500.0, 2500.0), (7.0, 12.0), 0.12),
-    BallVariant("thin", 0.42, (0.0003, 0.0006), (2500.0, 2500.0), (5.0, 6.0), 0.02),
+BALL_KINDS: tuple[BallKind, ...] = (
+    BallKind(
+        name="glass",
+        probability=0.4,
+        material=None,
+        wall_m=(0.0004, 0.0007),
+        shell_density_kg_m3=(2500.0, 2500.0),
+        fill_density_kg_m3=WATER_DENSITY_KG_M3,
+        damage_force_n=(6.5, 8.5),
+        frosted_probability=0.0,
+    ),
+    BallKind(
+        name="steel",
+        probability=0.6,
+        material="stainless",
+        wall_m=(0.02, 0.02),
+        shell_density_kg_m3=(7800.0, 7850.0),
+        fill_density_kg_m3=0.0,
+        damage_force_n=(400.0, 400.0),
+        frosted_probability=0.7,
+    ),
 )
-"""The shipped variant mix. Solid balls (101–151 g) need 2.5–7.4 N of grip, hollow (17–31 g)
-and thin (3–7 g) ones < 1.6 N. A thin shell's damage force starts above the ~4.6 N impact
-spikes measured when a 3 N grip closes on a ball still rattling on the shaker, and ends below
-the medium grip."""
+"""The shipped kinds. A water-filled glass globe (36–41 g) breaks at 6.5–8.5 N: above the
+closing peak of a 3 N grip (≈ 3.2 N on the shaking ball) and the light grip's slip-loop cap
+(5.5 N), below the medium grip (9 N). It is never frosted (its fill would freeze and burst it).
+A thick-walled stainless ball (120–150 g) cannot be crushed by the gripper's grips (≤ 22 N ≪
+400 N) but needs them: wet, 3.8–8 N to be lifted at 3 m/s²; frosted and melted, 9–20 N."""
+
+
+@dataclass(frozen=True)
+class SurfaceConfig:
+    """The ball's surface: wet at room temperature, or frosted from a chiller."""
+
+    room_temperature_c: tuple[float, float] = (21.5, 22.5)
+    """Range of a room-temperature ball's temperature (°C)."""
+    chilled_temperature_c: tuple[float, float] = (-2.0, -1.0)
+    """Range of a frosted ball's temperature (°C): cold enough to frost in humid air, warm
+    enough that the heated pads' interface temperature stays above 0 °C on steel too."""
+    wet_friction: tuple[float, float] = (0.12, 0.20)
+    """μ of a room-temperature (wet) ball against the pad."""
+    frost_friction: tuple[float, float] = (0.55, 0.65)
+    """μ of dry frost against the pad (before the pads melt it)."""
+    melt_friction: tuple[float, float] = (0.06, 0.075)
+    """μ of the melted frost (wet ice under the pads)."""
+    melt_delay_s: tuple[float, float] = (0.5, 0.7)
+    """Pad contact time before the frost under the pads reaches 0 °C and starts to melt (s)."""
+    melt_tau_s: tuple[float, float] = (0.5, 0.7)
+    """Time constant of the melt once it has started, in seconds of pad contact."""
+
+    def __post_init__(self) -> None:
+        owner = "SurfaceConfig"
+        for name in ("room_temperature_c", "chilled_temperature_c"):
+            _check_range(owner, name, getattr(self, name), lo=-30.0)
+        for name in (
+            "wet_friction",
+            "frost_friction",
+            "melt_friction",
+            "melt_delay_s",
+            "melt_tau_s",
+        ):
+            _check_range(owner, name, getattr(self, name))
+            if getattr(self, name)[0] <= 0:
+                raise ValueError(f"{owner}.{name} must be positive, got {getattr(self, name)}")
 
 
 @dataclass(frozen=True)
@@ -96,10 +171,10 @@ class SlipperyVibrationConfig:
     """Range of the vibration frequency (Hz)."""
     amplitude_m: tuple[float, float] = (0.001, 0.003)
     """Range of the vibration amplitude (m)."""
-    friction: tuple[float, float] = (0.1, 0.2)
-    """Range of the ball's friction coefficient against the pad."""
-    variants: tuple[BallVariant, ...] = BALL_VARIANTS
-    """The hidden ball variants and their chances."""
+    kinds: tuple[BallKind, ...] = BALL_KINDS
+    """The hidden ball kinds and their chances."""
+    surface: SurfaceConfig = field(default_factory=SurfaceConfig)
+    """The hidden surface state (wet or frosted) and its friction."""
     spawn_offset_m: float = 0.005
     """Largest offset of the ball from the dish centre at spawn (m, per axis)."""
     settle_s: float = 0.3
@@ -113,19 +188,19 @@ class SlipperyVibrationConfig:
     the rim, and high enough that a ball rolling slower than ~0.4 m/s cannot leave."""
     lift_success_m: float = 0.10
     """The ball's bottom must rise this far above the platform top (m)."""
-    hold_s: float = 3.0
-    """Uninterrupted time the lifted ball must be held (s)."""
+    hold_s: float = 1.5
+    """Uninterrupted time the lifted ball must be held (s): with the lift and the carry, long
+    enough for the pads to melt most of a frosted ball's frost (two to three melt time
+    constants) before the loaded descent into the cup."""
     rest_speed_m_s: float = 0.02
     """Below this speed the placed ball counts as resting (m/s)."""
 
     def __post_init__(self) -> None:
         owner = "SlipperyVibrationConfig"
-        for name in ("frequency_hz", "amplitude_m", "friction", "cup_distance_m"):
+        for name in ("frequency_hz", "amplitude_m", "cup_distance_m"):
             _check_range(owner, name, getattr(self, name))
         if self.frequency_hz[0] <= 0 or self.amplitude_m[0] <= 0:
             raise ValueError(f"{owner}.frequency_hz and amplitude_m must be positive")
-        if not 0.0 < self.friction[0]:
-            raise ValueError(f"{owner}.friction must be positive, got {self.friction}")
         if self.cup_distance_m[0] < self.platform_size_m / 2 + self.cup_inner_radius_m:
             raise ValueError(
                 f"{owner}.cup_distance_m must keep the cup off the platform, got "
@@ -145,103 +220,149 @@ class SlipperyVibrationConfig:
                 raise ValueError(f"{owner}.{name} must be positive, got {value}")
         if self.spawn_offset_m < 0:
             raise ValueError(f"{owner}.spawn_offset_m must be >= 0, got {self.spawn_offset_m}")
-        if not self.variants:
-            raise ValueError(f"{owner}.variants must hold at least one BallVariant")
-        total = sum(v.probability for v in self.variants)
+        if not self.kinds:
+            raise ValueError(f"{owner}.kinds must hold at least one BallKind")
+        total = sum(k.probability for k in self.kinds)
         if not math.isclose(total, 1.0, abs_tol=1e-9):
-            raise ValueError(f"{owner}.variants probabilities must sum to 1, got {total}")
+            raise ValueError(f"{owner}.kinds probabilities must sum to 1, got {total}")
 
 
 @dataclass(frozen=True)
 class HiddenBall:
     """What vision cannot see about this episode (the task's randomisation)."""
 
-    variant: str
+    kind: str
+    frosted: bool
+    temperature_c: float
     friction: float
+    """μ against the pad now for a wet ball; for a frosted one μ of the melted frost (the
+    lowest it reaches; :meth:`friction_after` gives it over the contact time)."""
+    frost_friction: float
+    """μ of the dry frost (equal to :attr:`friction` for a wet ball)."""
+    melt_delay_s: float
+    melt_tau_s: float
     mass_kg: float
     damage_force_n: float
-    stiffness_n_m: float
-    wall_m: float | None
-    """Wall thickness (m); None for a solid ball."""
+    wall_m: float
     frequency_hz: float
     amplitude_m: float
     axis: tuple[float, float, float]
 
+    def friction_after(self, contact_s: float) -> float:
+        """μ after ``contact_s`` seconds of pad contact (the pads melt the frost)."""
+        if not self.frosted:
+            return self.friction
+        decay = math.exp(-max(contact_s - self.melt_delay_s, 0.0) / self.melt_tau_s)
+        return self.friction + (self.frost_friction - self.friction) * decay
+
     @property
     def hold_force_n(self) -> float:
-        """Grip that just carries the weight on the two pads' friction, m·g/(2μ) (N)."""
+        """Grip that just carries the weight on the two pads' lowest friction, m·g/(2μ) (N)."""
         return self.mass_kg * GRAVITY_M_S2 / (2.0 * self.friction)
 
 
 def ball_variant_spec(
     spec: ObjectSpec,
     *,
+    shell: Material,
     friction: float,
     mass_kg: float,
     damage_force_n: float,
-    stiffness_scale: float,
+    temperature_c: float,
 ) -> ObjectSpec:
-    """``spec`` (a one-part sphere) with this episode's friction, mass, damage force, stiffness.
+    """``spec`` (a one-part sphere) made of ``shell`` with this episode's friction, mass,
+    damage force and temperature.
 
     The mass is carried by an effective density (mass / solid volume), so the body builder and
-    the tactile suite see the same variant.
+    the tactile suite see the same ball. The contact stiffness is the base ball's (both kinds
+    are far stiffer than the pad's skin, see the module docstring) and the surface finish the
+    base ball's polish (both are mirror-polished), so neither the pressure arrays nor the
+    texture channel tell the kinds apart; the effusivity is the shell's.
     """
     if len(spec.parts) != 1 or spec.parts[0].shape != "sphere":
         raise TaskError(f"SlipperyVibration needs a one-part sphere, got object {spec.name!r}")
     part = spec.parts[0]
+    base = part.material
     volume = part.volume_m3()
     material = dataclasses.replace(
-        part.material,
+        shell,
         friction=friction,
         density=mass_kg / volume,
         max_force_n=damage_force_n,
-        stiffness=part.material.stiffness * stiffness_scale,
+        stiffness=base.stiffness,
+        roughness_um=base.roughness_um,
+        texture_period_mm=base.texture_period_mm,
+        temperature_c=temperature_c,
+        restitution=base.restitution,
     )
     return dataclasses.replace(spec, parts=(dataclasses.replace(part, material=material),))
 
 
-def shell_inertia_kg_m2(mass_kg: float, radius_m: float, wall_m: float | None) -> float:
-    """Moment of inertia of a (hollow) sphere about a diameter (kg·m²)."""
+def shell_inertia_kg_m2(
+    shell_kg: float, fill_kg: float, radius_m: float, wall_m: float | None
+) -> float:
+    """Moment of inertia of a (filled) spherical shell about a diameter (kg·m²).
+
+    A liquid fill does not turn with the shell (an inviscid fill keeps its orientation), so
+    only the shell's own inertia counts; ``fill_kg`` is accepted for the record.
+    """
+    del fill_kg
     if wall_m is None:
-        return 0.4 * mass_kg * radius_m**2
+        return 0.4 * shell_kg * radius_m**2
     inner = max(radius_m - wall_m, 0.0)
     num = radius_m**5 - inner**5
     den = radius_m**3 - inner**3
-    return 0.4 * mass_kg * num / den
+    return 0.4 * shell_kg * num / den
 
 
 def draw_ball(
     cfg: SlipperyVibrationConfig,
     base: ObjectSpec,
+    shells: dict[str, Material],
     rng: np.random.Generator,
     vib_rng: np.random.Generator,
-) -> tuple[ObjectSpec, HiddenBall, float]:
-    """This episode's hidden ball and vibration: (variant spec, condition, drive phase in rad).
+) -> tuple[ObjectSpec, HiddenBall, float, float]:
+    """This episode's hidden ball and vibration: (spec, condition, shell inertia, drive phase).
 
-    ``rng`` is the episode's scene stream (it goes on to draw the cup and the spawn pose, so
-    its draws here come first and keep their order), ``vib_rng`` the vibration stream.
+    ``shells`` maps each kind's catalog material name to the material to use (drawn around the
+    catalog's under ``material_randomization``); ``rng`` is the episode's scene stream (it goes
+    on to draw the cup and the spawn pose, so its draws here come first and keep their order),
+    ``vib_rng`` the vibration stream.
     """
     radius = float(base.parts[0].size[0])
     # -- hidden ball
-    probs = np.array([v.probability for v in cfg.variants])
-    variant = cfg.variants[int(rng.choice(len(cfg.variants), p=probs / probs.sum()))]
-    friction = float(rng.uniform(*cfg.friction))
-    density = float(rng.uniform(*variant.density_kg_m3))
-    wall = None if variant.wall_m is None else float(rng.uniform(*variant.wall_m))
-    inner = 0.0 if wall is None else max(radius - wall, 0.0)
-    mass = density * 4.0 / 3.0 * math.pi * (radius**3 - inner**3)
-    if variant.damage_force_n is None:
-        spread = CATALOG_DAMAGE_SPREAD
-        damage = base.material.max_force_n * float(rng.uniform(1 - spread, 1 + spread))
+    probs = np.array([k.probability for k in cfg.kinds])
+    kind = cfg.kinds[int(rng.choice(len(cfg.kinds), p=probs / probs.sum()))]
+    wall = float(rng.uniform(*kind.wall_m))
+    density = float(rng.uniform(*kind.shell_density_kg_m3))
+    inner = max(radius - wall, 0.0)
+    shell_kg = density * 4.0 / 3.0 * math.pi * (radius**3 - inner**3)
+    fill_kg = kind.fill_density_kg_m3 * 4.0 / 3.0 * math.pi * inner**3
+    mass = shell_kg + fill_kg
+    damage = float(rng.uniform(*kind.damage_force_n))
+    sc = cfg.surface
+    frosted = bool(rng.random() < kind.frosted_probability)
+    if frosted:
+        temperature = float(rng.uniform(*sc.chilled_temperature_c))
+        frost = float(rng.uniform(*sc.frost_friction))
+        friction = float(rng.uniform(*sc.melt_friction))
+        delay = float(rng.uniform(*sc.melt_delay_s))
+        tau = float(rng.uniform(*sc.melt_tau_s))
     else:
-        damage = float(rng.uniform(*variant.damage_force_n))
+        temperature = float(rng.uniform(*sc.room_temperature_c))
+        friction = float(rng.uniform(*sc.wet_friction))
+        frost, delay, tau = friction, 0.0, 1.0
+    shell = shells[kind.material] if kind.material is not None else base.parts[0].material
     spec = ball_variant_spec(
         base,
+        shell=shell,
+        # The suite's friction is the one the pads slip on (a frosted ball slips once melted).
         friction=friction,
         mass_kg=mass,
         damage_force_n=damage,
-        stiffness_scale=variant.stiffness_scale,
+        temperature_c=temperature,
     )
+    inertia = shell_inertia_kg_m2(shell_kg, fill_kg, radius, wall)
     # -- vibration (5–20 Hz, 1–3 mm, axis of random azimuth and elevation)
     freq = float(vib_rng.uniform(*cfg.frequency_hz))
     amp = float(vib_rng.uniform(*cfg.amplitude_m))
@@ -254,14 +375,18 @@ def draw_ball(
     )
     phase = float(vib_rng.uniform(0.0, 2 * math.pi))
     condition = HiddenBall(
-        variant=variant.name,
+        kind=kind.name,
+        frosted=frosted,
+        temperature_c=temperature,
         friction=friction,
+        frost_friction=frost,
+        melt_delay_s=delay,
+        melt_tau_s=tau,
         mass_kg=mass,
         damage_force_n=damage,
-        stiffness_n_m=spec.parts[0].material.stiffness,
         wall_m=wall,
         frequency_hz=freq,
         amplitude_m=amp,
         axis=axis,
     )
-    return spec, condition, phase
+    return spec, condition, inertia, phase

@@ -23,7 +23,7 @@ from functools import partial
 import numpy as np
 
 from tdhl.arrays import Array
-from tdhl.control.kinematics import grasp_axis_yaw
+from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
 from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.scenes import TABLE_TOP_Z_M
 from tdhl.sim.ur5e import FINGER_TRAVEL_M
@@ -31,12 +31,13 @@ from tdhl.tasks.base import EpisodeState, Motions, OptionAbort, OptionSpec, Task
 from tdhl.tasks.slippery_vibration.config import SlipperyVibrationConfig
 
 GRIP_LEVELS_N: dict[str, tuple[float, float]] = {
-    "light": (3.0, 4.0),
-    "medium": (6.5, 8.0),
-    "firm": (15.0, 20.0),
+    "light": (3.0, 5.5),
+    "medium": (9.0, 12.0),
+    "firm": (35.0, 45.0),
 }
 """Grip level → (start force, slip-loop cap) in N. ``fixed`` grasps keep the start force;
-``adaptive`` ones run the eq.-7 slip loop up to the cap. 3 N is the gripper's floor."""
+``adaptive`` ones run the eq.-7 slip loop up to the cap. 3 N is the gripper's floor; the light
+cap stays below a glass globe's lowest damage force (6.5 N) with an 18 % margin."""
 
 PROBE_FORCE_N = 3.0
 """Probe squeeze (N): the gripper's floor, below every variant's damage force."""
@@ -75,11 +76,23 @@ class SlipperyVibrationSkills:
     ``held``/``carry``, so it changes at the moment the gripper lets go, inside the option).
     """
 
-    APPROACH_HEIGHT_M = 0.10
+    APPROACH_HEIGHT_M = 0.06
     LIFT_HEIGHT_M = 0.15
     PROBE_LIFT_M = 0.01
-    FAST_M_S = 0.25
-    FINE_M_S = 0.08
+    FAST_M_S = 1.0
+    """Free-space tool speed (m/s): the UR5e's tool limit."""
+    FAST_ACCEL_M_S2 = 3.0
+    """Free-space acceleration (m/s²): what a real controller would use."""
+    CARRY_DOWN_ACCEL_M_S2 = 1.0
+    """Acceleration of the loaded descent to the cup (m/s²): braking it costs 1.1 g of grip."""
+    FINE_M_S = 0.1
+    """Speed of the last centimetres to contact and of the set-down (m/s)."""
+    FINE_ACCEL_M_S2 = 1.0
+    NEAR_CONTACT_M = 0.015
+    """Fast moves end this far short of contact; the rest is at :data:`FINE_M_S`."""
+    CAREFUL_M_S = 0.25
+    """Carry speed of ``place_careful`` (m/s)."""
+    CAREFUL_ACCEL_M_S2 = 1.0
     PROBE_M_S = 0.02
     GRASP_ABOVE_EQUATOR_M = 0.004
     """Pad centres this far above the resting ball's equator: flat pads touch a sphere at its
@@ -93,6 +106,19 @@ class SlipperyVibrationSkills:
     """Ticks without sensed contact on a pad after which a lifting grasp has lost the ball."""
     TOUCH_N = 0.3
     """Summed pressure per array above which a pad senses contact (N, the sensor's reading)."""
+    RESERVE_AFTER_N = 0.5
+    """An adaptive hold whose loop raised the grip by more than this (N) ends with a reserve."""
+    RESERVE_FACTOR = 1.2
+    """That reserve: the grip the loop found, times this (up to the level's cap)."""
+    LIFT_ACCEL_M_S2 = 2.0
+    """Acceleration of the lift after its first centimetre (m/s²): 1.2 g of grip."""
+    CLOSE_M_S = 0.15
+    """Finger closing speed (m/s): the gripper's top speed."""
+    ROUND_TOL_M = 0.003
+    """Estimated x and y extents closer than this: a round object (any closing axis fits)."""
+    NEAR_XY_M = 0.015
+    """A grasp that starts with the open fingers this close to the ball (after a probe) goes
+    straight down again instead of back up to the approach height."""
 
     def __init__(
         self,
@@ -103,19 +129,15 @@ class SlipperyVibrationSkills:
         config: SlipperyVibrationConfig,
         plate_top_z_m: float,
         look: Callable[[], PoseEstimate],
-        on_set_down: Callable[[], None],
     ) -> None:
         """``look``: a fresh vision estimate of the ball. ``plate_top_z_m``: the platform
-        plate's top at rest (scene geometry). ``on_set_down``: tells the task's ground-truth
-        bookkeeping that the ball was put back into the dish, the moment the gripper has let
-        go of it (its drop check waits for the next lift)."""
+        plate's top at rest (scene geometry)."""
         self.cell = cell
         self.episode = episode
         self.belief = belief
         self.config = config
         self.plate_top_z_m = plate_top_z_m
         self.look = look
-        self.on_set_down = on_set_down
 
     # -- what the sensors say ------------------------------------------------------------------
     def sensed_contact(self) -> bool:
@@ -134,6 +156,23 @@ class SlipperyVibrationSkills:
         assert frame is not None
         return float(frame.slip) > self.cell.slip_loop.config.threshold_n
 
+    def _close(self, motions: Motions, force_n: float, cap_n: float | None = None) -> float:
+        """Close with ``force_n`` (``cap_n``: the slip loop's cap) at :data:`CLOSE_M_S` until
+        the fingers stall (5 still ticks); returns the opening (as ``Motions.close``)."""
+        cell = self.cell
+        cell.grip(force_n, cap_n, speed_m_s=self.CLOSE_M_S)
+        robot = cell.robot
+        still = 0
+        prev = robot.opening_m()
+        for _ in range(int(1.5 / cell.dt_s)):
+            motions.tick()
+            now = robot.opening_m()
+            still = still + 1 if abs(now - prev) < 1e-4 else 0
+            prev = now
+            if still >= 5:
+                break
+        return robot.opening_m()
+
     # -- motions -------------------------------------------------------------------------------
     def _grasp_pose(self) -> tuple[float, Array]:
         """(closing-axis yaw, pad-centre target) from the estimate and the known plate height.
@@ -143,30 +182,63 @@ class SlipperyVibrationSkills:
         """
         est = self.belief.estimate
         yaw, width = grasp_axis_yaw(est)
+        if abs(float(est.extents_m[0]) - float(est.extents_m[1])) < self.ROUND_TOL_M:
+            # A ball is as wide across every axis: close along the hand's present axis (the
+            # nearest of the four), so the approach need not turn the wrist.
+            rot = self.cell.robot.tcp_pose_world()[:3, :3]
+            candidates = [yaw + k * math.pi / 2 for k in range(-2, 3)]
+            yaw = max(
+                candidates,
+                key=lambda y: float(np.trace(rot.T @ top_down_pose(np.zeros(3), y)[:3, :3])),
+            )
         if width > 2 * FINGER_TRAVEL_M - 0.005:
             raise OptionAbort("failed", f"ball {width * 1000:.0f} mm wide does not fit")
         z = self.plate_top_z_m + float(est.extents_m[2]) / 2 + self.GRASP_ABOVE_EQUATOR_M
         return yaw, np.array([est.position_m[0], est.position_m[1], z])
 
     def _approach(self, motions: Motions) -> tuple[float, Array]:
+        """Open, come over the ball at pace, look again, descend fast to 2 cm above the grasp
+        pose and the rest slowly; from a probe's pose (fingers open beside the ball) only the
+        last, slow part."""
+        cell = self.cell
         yaw, target = self._grasp_pose()
-        self.cell.release()
-        above = target + np.array([0.0, 0.0, self.APPROACH_HEIGHT_M])
-        if not motions.move(top_down(above, yaw), self.FAST_M_S):
-            raise OptionAbort("failed", "approach not reached")
-        # Look again from above: the ball wanders in the dish while the arm travels.
+        cell.release()
+        tcp = cell.robot.tcp_pose_world()[:3, 3]
+        near = (
+            float(np.hypot(*(tcp[:2] - target[:2]))) < self.NEAR_XY_M
+            and abs(float(tcp[2] - target[2])) < self.APPROACH_HEIGHT_M / 2
+        )
+        if near:
+            yaw = self.belief.yaw_rad
+        else:
+            above = target + np.array([0.0, 0.0, self.APPROACH_HEIGHT_M])
+            if not motions.move(
+                top_down(above, yaw), self.FAST_M_S, accel_m_s2=self.FAST_ACCEL_M_S2
+            ):
+                raise OptionAbort("failed", "approach not reached")
+        # Look again: the ball wanders in the dish while the arm travels.
         self.belief.estimate = self.look()
         _, target = self._grasp_pose()
-        if not motions.move(top_down(target, yaw), self.FINE_M_S):
+        if not near:
+            short = target + np.array([0.0, 0.0, self.NEAR_CONTACT_M])
+            motions.move(
+                top_down(short, yaw), self.FAST_M_S, accel_m_s2=self.FAST_ACCEL_M_S2, tol_m=4e-3
+            )
+        if not motions.move(top_down(target, yaw), self.FINE_M_S, accel_m_s2=self.FINE_ACCEL_M_S2):
             raise OptionAbort("failed", "grasp pose not reached")
         return yaw, target
 
     def _retreat_up(self, motions: Motions, dz_m: float = 0.08) -> None:
         pose = self.cell.robot.tcp_pose_world()
         pose[2, 3] += dz_m
-        motions.move(top_down(pose[:3, 3], self.belief.yaw_rad), self.FAST_M_S, timeout_s=2.0)
+        motions.move(
+            top_down(pose[:3, 3], self.belief.yaw_rad),
+            self.FAST_M_S,
+            timeout_s=2.0,
+            accel_m_s2=self.FAST_ACCEL_M_S2,
+        )
 
-    def _lift(self, motions: Motions, dz_m: float, speed_m_s: float) -> bool:
+    def _lift(self, motions: Motions, dz_m: float, speed_m_s: float, accel_m_s2: float) -> bool:
         """Lift by ``dz_m``; False once the pads have not sensed the ball for a few ticks."""
         lost = 0
 
@@ -177,7 +249,7 @@ class SlipperyVibrationSkills:
 
         pose = self.cell.robot.tcp_pose_world()
         up = top_down([pose[0, 3], pose[1, 3], pose[2, 3] + dz_m], self.belief.yaw_rad)
-        motions.move(up, speed_m_s, until=gone)
+        motions.move(up, speed_m_s, until=gone, accel_m_s2=accel_m_s2)
         return lost < self.LOST_TICKS
 
     # -- the options ---------------------------------------------------------------------------
@@ -187,16 +259,17 @@ class SlipperyVibrationSkills:
         b = self.belief
         b.probes += 1
         b.yaw_rad, _ = self._approach(motions)
-        opening = motions.close(PROBE_FORCE_N)
+        opening = self._close(motions, PROBE_FORCE_N)
         touched = opening > 0.004 and self.sensed_contact()
         if touched:
             if lift:
                 motions.wait(0.2)
-                self._lift(motions, self.PROBE_LIFT_M, self.PROBE_M_S)
+                self._lift(motions, self.PROBE_LIFT_M, self.PROBE_M_S, self.FINE_ACCEL_M_S2)
             else:
-                motions.wait(0.4)
-        motions.open(0.3)
-        self._retreat_up(motions, 0.06)
+                # 0.3 s: four time constants of the pads' thermistor (80 ms).
+                motions.wait(0.3)
+        # Open and stay beside the ball: a grasp that follows starts from here.
+        motions.open(0.15)
         return "contact" if touched else "failed"
 
     def grasp(self, motions: Motions, level: str, mode: str) -> str:
@@ -207,12 +280,21 @@ class SlipperyVibrationSkills:
         b.yaw_rad, _ = self._approach(motions)
         force, cap = GRIP_LEVELS_N[level]
         b.grip_level = level
-        opening = motions.close(force, cap if mode == "adaptive" else None)
+        opening = self._close(motions, force, cap if mode == "adaptive" else None)
         if opening < 0.004 or not self.sensed_contact():
             motions.open(0.2)
             self._retreat_up(motions)
             return "failed"
-        held = self._lift(motions, self.LIFT_HEIGHT_M, self.FINE_M_S)
+        # The first centimetre slowly (the ball leaves the dish), the rest at pace: the
+        # acceleration (LIFT_ACCEL_M_S2) asks 1.2 g of the grip.
+        held = self._lift(
+            motions, self.NEAR_CONTACT_M / 2, self.FINE_M_S, self.FINE_ACCEL_M_S2
+        ) and self._lift(
+            motions,
+            self.LIFT_HEIGHT_M - self.NEAR_CONTACT_M / 2,
+            self.FAST_M_S,
+            self.LIFT_ACCEL_M_S2,
+        )
         if not held:
             # The ball slipped out low (before the drop height): it falls back into the dish.
             motions.open(0.2)
@@ -245,29 +327,44 @@ class SlipperyVibrationSkills:
                 return "slip"  # the ball left the pads (the drop check ends the option)
             if slip_ticks >= self.SLIP_EVENT_TICKS:
                 return "slip"
+        if adaptive:
+            # The loop tightens only as far as the ball slips (eq. 7 holds δ near τ): before
+            # the carry's accelerations (up to 1.1 g), keep a reserve on what it found.
+            force = cell.robot.commanded_grip_force_n
+            start = GRIP_LEVELS_N[b.grip_level][0]
+            if force > start + self.RESERVE_AFTER_N:
+                cell.grip(min(cap, force * self.RESERVE_FACTOR), cap)
         self.episode.phase = "carry"
         return "held"
 
-    def place(self, motions: Motions, speed_m_s: float) -> str:
+    def place(self, motions: Motions, speed_m_s: float, accel_m_s2: float) -> str:
         """``place`` / ``place_careful``: carry to the estimated cup at ``speed_m_s``, lower the
         ball onto its floor, release, retreat; ``placed`` (the task then judges the episode)."""
         cell = self.cell
         b = self.belief
         tx, ty = b.cup_xy_estimate
-        pose = cell.robot.tcp_pose_world()
-        z = max(float(pose[2, 3]), self.plate_top_z_m + self.LIFT_HEIGHT_M)
-        if not motions.move(top_down([tx, ty, z], b.yaw_rad), speed_m_s):
-            raise OptionAbort("failed", "cup not reached")
         # The in-hand height of the ball from the estimate (vision), not from ground truth.
         est = b.estimate = self.look()
         tcp_z = float(cell.robot.tcp_pose_world()[2, 3])
         bottom_to_tcp = tcp_z - (float(est.position_m[2]) - float(est.extents_m[2]) / 2)
         place_z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
-        motions.move(top_down([tx, ty, place_z], b.yaw_rad), self.FINE_M_S)
-        motions.open(0.4)
+        # One straight, descending carry at pace to 1 cm above the release pose (the loaded
+        # descent brakes at CARRY_DOWN_ACCEL_M_S2), the last centimetre slowly.
+        short = [tx, ty, place_z + self.NEAR_CONTACT_M / 2]
+        if not motions.move(
+            top_down(short, b.yaw_rad),
+            speed_m_s,
+            accel_m_s2=min(accel_m_s2, self.CARRY_DOWN_ACCEL_M_S2),
+            tol_m=4e-3,
+        ):
+            raise OptionAbort("failed", "cup not reached")
+        motions.move(
+            top_down([tx, ty, place_z], b.yaw_rad), self.FINE_M_S, accel_m_s2=self.FINE_ACCEL_M_S2
+        )
+        motions.open(0.2)
         self.episode.phase = "released"
-        self._retreat_up(motions, 0.1)
-        motions.wait(0.5)
+        self._retreat_up(motions, 0.05)
+        motions.wait(0.2)
         return "placed"
 
     def set_down(self, motions: Motions) -> str:
@@ -278,11 +375,14 @@ class SlipperyVibrationSkills:
         yaw, target = b.yaw_rad, self._grasp_pose()[1]
         pose = cell.robot.tcp_pose_world()
         above = np.array([target[0], target[1], float(pose[2, 3])])
-        motions.move(top_down(above, yaw), self.FAST_M_S)
-        motions.move(top_down(target + [0.0, 0.0, 0.004], yaw), self.FINE_M_S)
+        motions.move(top_down(above, yaw), self.FAST_M_S, accel_m_s2=self.CARRY_DOWN_ACCEL_M_S2)
+        motions.move(
+            top_down(target + [0.0, 0.0, 0.004], yaw),
+            self.FINE_M_S * 2,
+            accel_m_s2=self.FINE_ACCEL_M_S2,
+        )
         motions.open(0.3)
         self.episode.phase = "pick"
-        self.on_set_down()
         b.hold_clock_s = 0.0
         self._retreat_up(motions)
         return "released"
@@ -316,8 +416,8 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "probe_press",
         ("pick",),
-        "touch: close on the ball with 3 N for 0.4 s (contact patch → wall stiffness; the "
-        "platform's vibration through the ball), open, back up",
+        "touch: close on the ball with 3 N for 0.3 s (the pads' temperature drop: the shell's "
+        "effusivity and the ball's coldness), open beside it (a grasp follows from there)",
         run=partial(SlipperyVibrationSkills.probe, lift=False),
         r_high=probe_r_high,
     ),
@@ -325,7 +425,7 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
         "probe_lift",
         ("pick",),
         "heft: close with 3 N, dwell 0.2 s, lift 1 cm at 2 cm/s feeling for slip (weight against "
-        "friction), open at the top (the ball drops 1 cm back into the dish), back up",
+        "friction), open at the top (the ball drops 1 cm back into the dish)",
         run=partial(SlipperyVibrationSkills.probe, lift=True),
         r_high=probe_r_high,
     ),
@@ -335,7 +435,7 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
             ("pick",),
             f"close with {GRIP_LEVELS_N[level][0]:g} N"
             + (f", slip loop up to {GRIP_LEVELS_N[level][1]:g} N" if mode == "adaptive" else "")
-            + ", lift 15 cm",
+            + ", lift 15 cm (the first cm slowly, then at 1 m/s, 2 m/s²)",
             run=partial(SlipperyVibrationSkills.grasp, level=level, mode=mode),
             r_high=grasp_r_high,
         )
@@ -345,28 +445,38 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "hold_rigid",
         ("held",),
-        "hold still in the gusts with the grip fixed until 3 s are held (ends early on slip)",
+        "hold still in the gusts with the grip fixed until the hold time is held (ends early on "
+        "slip)",
         run=partial(SlipperyVibrationSkills.hold, adaptive=False),
         r_high=hold_r_high,
     ),
     OptionSpec(
         "hold_adaptive",
         ("held",),
-        "hold still with the slip loop up to the grasp level's cap until 3 s are held",
+        "hold still with the slip loop up to the grasp level's cap until the hold time is held",
         run=partial(SlipperyVibrationSkills.hold, adaptive=True),
         r_high=hold_r_high,
     ),
     OptionSpec(
         "place",
         ("carry",),
-        "carry to the cup at 0.25 m/s, lower into it, release, retreat",
-        run=partial(SlipperyVibrationSkills.place, speed_m_s=SlipperyVibrationSkills.FAST_M_S),
+        "carry to the cup at 1 m/s (3 m/s²; the loaded descent brakes at 1 m/s²), lower the "
+        "last 2 cm slowly, release, retreat",
+        run=partial(
+            SlipperyVibrationSkills.place,
+            speed_m_s=SlipperyVibrationSkills.FAST_M_S,
+            accel_m_s2=SlipperyVibrationSkills.FAST_ACCEL_M_S2,
+        ),
     ),
     OptionSpec(
         "place_careful",
         ("carry",),
-        "as place at 0.08 m/s (gentler accelerations)",
-        run=partial(SlipperyVibrationSkills.place, speed_m_s=SlipperyVibrationSkills.FINE_M_S),
+        "as place at 0.25 m/s and 1 m/s² (gentler accelerations, slower)",
+        run=partial(
+            SlipperyVibrationSkills.place,
+            speed_m_s=SlipperyVibrationSkills.CAREFUL_M_S,
+            accel_m_s2=SlipperyVibrationSkills.CAREFUL_ACCEL_M_S2,
+        ),
     ),
     OptionSpec(
         "set_down",

@@ -1,58 +1,68 @@
-"""SlipperyVibration (docs/design.md §5.3, paper §4.3.2): slippery glass ball, vibrating platform.
+"""SlipperyVibration (docs/design.md §5.3, paper §4.3.2): a slippery ball on a vibrating platform.
 
 Scene (built on a fresh physics server for every episode after the first, then restored from its
-clean snapshot, ``Task.restore_cell``): the table, the UR5e with
-its tactile gripper, a :class:`~tdhl.sim.scenes.VibratingPlatform` whose plate carries a shallow
-dish (:class:`~tdhl.sim.scenes.DishConfig`; a ball hopping on a flat shaker plate random-walks
-sideways and rolls off sooner or later, in the dish the centre is a stable equilibrium, so the
-ball is still there when the robot acts), and a low static cup (:func:`~tdhl.sim.scenes.build_cup`)
-15–30 cm away. Each episode draws
+clean snapshot, ``Task.restore_cell``): the table, the UR5e with its tactile gripper, a
+:class:`~tdhl.sim.scenes.VibratingPlatform` whose plate carries a shallow dish
+(:class:`~tdhl.sim.scenes.DishConfig`; in the dish the centre is a stable equilibrium, so the
+hopping ball is still there when the robot acts), and a low static cup
+(:func:`~tdhl.sim.scenes.build_cup`) 15–30 cm away.
 
-* the vibration: 5–20 Hz, 1–3 mm, along an axis of random azimuth and elevation (vertical, oblique
-  or horizontal; a vertical 3 mm, 20 Hz stroke is 47 m/s², so the ball hops),
-* the ball: the catalog's ``glass_ball`` (r = 20 mm) as one of three hidden variants — solid
-  crystal glass (3000–4500 kg/m³, 101–151 g, damage: the catalog's 60 N ± 15 %; p = 0.5),
-  hollow (1.5–3 mm wall, 17–31 g, damage 7–12 N; p = 0.08) or thin-walled like a blown-glass
-  bauble (0.3–0.6 mm wall, 3–7 g, damage 5–6 N; p = 0.42) — and its friction μ against the
-  pad, 0.1–0.2 (wet glass),
+Hidden per episode (drawn in :func:`~tdhl.tasks.slippery_vibration.config.draw_ball` from the
+scene stream; vision, :meth:`SlipperyVibrationTask.estimate`, sees only the ball's and the cup's
+pose):
+
+* the vibration: 5–20 Hz, 1–3 mm, along an axis of random azimuth and elevation;
+* the ball's **kind**, one of two look-alike polished spheres of r = 20 mm: a water-filled
+  blown-glass globe (p = 0.4; 36–41 g, breaks at 6.5–8.5 N of pad force) or a solid chrome-steel
+  ball (p = 0.6; 260–265 g, cannot be crushed). Both are far stiffer than the pad's silicone
+  skin and equally polished, so the pressure arrays and the texture channel feel the same
+  contact; the pads' **temperature** tells them apart (effusivity 1403 vs 7493 W·s^0.5/(m²·K)).
+* its **surface**: a glass globe is always at room temperature and wet (μ 0.12–0.20; it cannot be
+  chilled: its fill would freeze and burst it). A steel ball is wet at room temperature (p = 0.3)
+  or comes frosted from a chiller at −2…−1 °C (p = 0.7): dry frost grips (μ 0.55–0.65), but the
+  heated pads melt it where they press — after 0.5–0.7 s of contact μ falls towards that of wet
+  ice (0.06–0.075) with a time constant of 0.5–0.7 s of contact (:meth:`HiddenBall.friction_after`;
+  the physics μ follows it every tick). The pads' temperature drop tells a frosted ball too
+  (~32 K against ~10 K for a room-temperature steel ball, ~8 K for a glass globe).
 * the gusts (``disturbance`` default: 0–5 m/s; stress: 7–10 m/s) that act on the ball while it
-  is held: the wind starts at each lift and stops when the gripper opens (a 4 g bauble resting
-  in the low cup would otherwise simply be blown out of it). The moving obstacle of GraspPlace
-  is not part of this task; it stays parked.
+  is held (from each lift until the gripper opens).
 
-Friction is applied to the body (``changeDynamics`` through the variant spec the body is built
-from, plus the shell's inertia) and the tactile suite is given the same variant spec, so the pads
-feel what the physics does. Thin walls are compliant: the contact stiffness the pressure arrays
-feel is scaled down (shell bending is far softer than Hertz contact on solid glass), so touch can
-tell the variants apart; the weight against the friction shows as slip when the ball is lifted
-lightly. Vision (:meth:`SlipperyVibrationTask.estimate`) sees only the ball's and the cup's pose —
-never its wall, mass, damage force or μ.
-
-Why the high-level decision is real: the hold needs ``m·g/(2μ)`` of grip (0.1–7.4 N) and the
-damage force is 5–69 N, so there is no single safe grip. A light grip (3 N, the gripper's floor)
-holds the hollow and thin balls but lets most solid ones slip; a medium grip (6.5 N) crushes the
-thin ones and still lets the heaviest, most slippery solid ones slip; a firm grip (15 N) holds
-every solid ball and crushes every hollow or thin one. An agent that touches first (or learns from
-a slip) can choose; an oracle that knows the variant picks the lightest grip that holds. A slip
-while lifting (before the ball is 5 cm up) drops it back into the dish and can be retried; a
-crush, a drop from higher up or a ball lost off the platform ends the episode.
+What each choice costs (the grips of :data:`~tdhl.tasks.slippery_vibration.GRIP_LEVELS_N`):
+a glass globe needs the light grip (3 N; with the slip loop up to 5.5 N) — the medium (9 N) and
+firm (35 N) grips break it. A steel ball needs the firm grip: wet, a light or medium grip slips
+at the lift (it falls back into the dish and can be grasped again); frosted, the light grip lifts
+it (the frost still grips) and, once the pads have melted the frost, loses it at height — a drop
+that ends the episode — and the medium grip does the same. So no single grasp option serves
+both kinds, and a fixed sequence "light, then firm" loses every frosted steel ball (dropped at
+height, not retried). The oracle knows the kind; the scripted rule touches first
+(``probe_press``) and reads the temperature drop.
 
 Success (ground truth; agents never see it): the ball was lifted ≥ 10 cm above the platform, held
-(both pads touching) for ≥ 3 s without interruption, then rests (speed < 2 cm/s) on the floor of
-the cup inside its walls, released, was never dropped, and the peak pad force (the suite's 1 kHz
-labelled truth, :attr:`TaskCell.peak_pad_force_n`) stayed below the ball's damage force — all
-within ``settings.timeout_s``.
+(both pads touching) for ≥ ``config.hold_s`` (1.5 s) without interruption, then rests (speed
+< 2 cm/s) on the floor of the cup inside its walls, released, was never dropped, and the peak pad
+force (the suite's 1 kHz labelled truth, :attr:`TaskCell.peak_pad_force_n`) stayed below the
+ball's damage force — all within the time limit. A slip while lifting (before the ball is 5 cm
+up) drops it back into the dish and can be retried; a crush, a drop from higher up or a ball lost
+off the platform ends the episode.
+
+Pace (issue 16): free-space moves at 1 m/s and 3 m/s²; the last 1.5 cm to the grasp pose, the
+first centimetre of the lift and the last centimetre of the place at 0.1 m/s; the lift at
+2 m/s² (1.2 g on the grip), the loaded descent into the cup braking at 1 m/s² (1.1 g).
+
+Physics note: this task's pads have no friction anchors (set in :meth:`__init__`): Bullet keeps an
+anchored contact point with the μ it was made with while its friction stays inside that cone, so
+a μ that changes under a grip (the melt) would otherwise not reach the physics.
 
 Phases and options: ``pick`` (the ball is in the dish: probe or grasp), ``held`` (lifted: hold it,
-or set it down), ``carry`` (held for 3 s: place it in the cup, or set it down). Rewards per option
-follow GraspPlace: ``r_high`` ∈ [−1, 1] from the outcome, ``r_low`` from the ticks' tracking and
-force errors, ``r_state`` the change of the progress potential (:meth:`_potential`), the slip
-excess for eq. 6's penalty.
+or set it down), ``carry`` (held long enough: place it in the cup, or set it down). Rewards per
+option follow GraspPlace: ``r_high`` ∈ [−1, 1] from the outcome, ``r_low`` from the ticks'
+tracking and force errors, ``r_state`` the change of the progress potential
+(:meth:`_potential`), the slip excess for eq. 6's penalty.
 
-The package: :mod:`.config` (the ball variants, the episode distribution, the hidden-ball
-draw), :mod:`.skills` (the agent side's belief, the option code and :data:`SV_OPTIONS`) and
-:mod:`.task` (this module: the scene, episode sampling, ground-truth bookkeeping, the checks
-and the judge).
+The package: :mod:`.config` (the ball kinds, the surface, the episode distribution, the
+hidden-ball draw), :mod:`.skills` (the agent side's belief, the option code and
+:data:`SV_OPTIONS`) and :mod:`.task` (this module: the scene, episode sampling, ground-truth
+bookkeeping, the checks and the judge).
 """
 
 from __future__ import annotations
@@ -69,7 +79,7 @@ from tdhl.sensors.frame import CONTACT_FORCE_N
 from tdhl.sim.bodies import BodyBuilder, SpawnedObject
 from tdhl.sim.catalog import ObjectSpec
 from tdhl.sim.estimate import PoseEstimator
-from tdhl.sim.materials import material_summary, randomize_spec
+from tdhl.sim.materials import material_summary, randomize_material, randomize_spec
 from tdhl.sim.scenes import TABLE_TOP_Z_M, VibratingPlatform, build_cup, move_cup
 from tdhl.tasks.base import (
     TIMEOUT,
@@ -87,7 +97,6 @@ from tdhl.tasks.slippery_vibration.config import (
     HiddenBall,
     SlipperyVibrationConfig,
     draw_ball,
-    shell_inertia_kg_m2,
 )
 from tdhl.tasks.slippery_vibration.skills import (
     SV_OPTIONS,
@@ -141,6 +150,10 @@ class SlipperyVibrationTask(Task):
         unstable(lambda task: (task.ball.body_id,)),
     )
 
+    MELT_STEP = 0.002
+    """The physics μ of a melting frosted ball follows the melt in steps of this size."""
+    default_timeout_s = 15.0
+    """The episode's time limit (s): the oracle needs ~5.5 s; room for a probe and a regrasp."""
     LIFT_CLEARANCE_M = 0.05
     """The ball counts as lifted (ground truth, for drop detection) above this (m)."""
     DROP_BELOW_TCP_M = 0.03
@@ -181,6 +194,14 @@ class SlipperyVibrationTask(Task):
             inner_radius_m=cfg.cup_inner_radius_m,
             wall_height_m=cfg.cup_wall_height_m,
         )
+        # Bullet keeps a friction-anchored contact point, with the μ it was made with, for as
+        # long as its friction stays inside that μ's cone, so a μ that changes under a grip (the
+        # pads melting a frosted ball) would reach the physics only once the ball slid. Without
+        # the pads' anchors each step's contact points take the ball's present μ; a ball held
+        # still creeps < 0.05 mm/s without them (3 N on a 37 g ball, μ 0.07–0.2).
+        robot = cell.robot
+        for link in robot.pad_links:
+            cell.world.client.changeDynamics(robot.id, link, frictionAnchor=0)
         cell.snapshot()
         cell.listeners.append(self._on_tick)
         self.metrics = MetricsRecorder(dt_s=cell.dt_s)
@@ -207,13 +228,18 @@ class SlipperyVibrationTask(Task):
         # steps, or the last episode's vibration would shake this one's settling ball.
         self.platform.set_vibration(0.0, 0.0)
         base = spec or self._base_spec
+        stainless = cell.catalog.materials["stainless"]
         if self.settings.material_randomization:
-            # Before the hidden ball, which scales the drawn stiffness, spreads the drawn damage
-            # force of a solid ball, and replaces μ by its wet-glass draw: the task's decision
-            # (no single safe grip) is built on that μ range, so it stays the task's.
-            base = randomize_spec(base, self.streams.rng(seed, "materials"))
+            # Before the hidden ball, which replaces μ, the mass, the damage force and the
+            # temperature by the task's draws (the decision is built on them), keeping the drawn
+            # effusivity of each shell (what the temperature modality reads).
+            mat_rng = self.streams.rng(seed, "materials")
+            base = randomize_spec(base, mat_rng)
+            stainless = randomize_material(stainless, mat_rng)
         radius = float(base.parts[0].size[0])
-        self.spec, self.condition, vib_phase = draw_ball(cfg, base, rng, vib_rng)
+        self.spec, self.condition, inertia, vib_phase = draw_ball(
+            cfg, base, {"stainless": stainless}, rng, vib_rng
+        )
         h = self.condition
         # -- cup 15–30 cm away, towards +y (inside the reachable workspace)
         px, py = cfg.platform_centre_xy
@@ -234,12 +260,15 @@ class SlipperyVibrationTask(Task):
         )
         self._obj = obj
         c = cell.world.client
-        inertia = shell_inertia_kg_m2(h.mass_kg, radius, h.wall_m)
-        # The builder applied μ from the variant spec; the shell's inertia is set here.
+        # The builder applied the spec's μ (the melted one of a frosted ball, what it rests on in
+        # the dish); the pads' contacts get the frost's and follow the melt (_on_tick). The
+        # shell's inertia is set here.
+        self._contact_s = 0.0
+        self._friction_now = h.friction  # resting on the dish: see _on_tick
         c.changeDynamics(
             obj.body_id,
             -1,
-            lateralFriction=h.friction,
+            lateralFriction=self._friction_now,
             localInertiaDiagonal=[inertia, inertia, inertia],
         )
         cell.suite.attach(obj.body_id, self.spec)
@@ -267,8 +296,8 @@ class SlipperyVibrationTask(Task):
             config=cfg,
             plate_top_z_m=self.platform.top_z_m,
             look=partial(self.estimator.estimate, obj),
-            on_set_down=self._ball_set_down,
         )
+        self._last_phase = self.episode.phase
         self._lifted = False
         self.dropped = False
         """Lifted clear, the gripper closed, no pad on it and far below the TCP (_on_tick), or
@@ -286,15 +315,18 @@ class SlipperyVibrationTask(Task):
         h = self.condition
         truth: dict[str, Any] = {
             "object": self.spec.name,
-            "variant": h.variant,
+            "kind": h.kind,
+            "frosted": h.frosted,
+            "temperature_c": h.temperature_c,
             "material_class": self.spec.material.material_class,
             "friction": h.friction,
+            "friction_now": self._friction_now,
+            "frost_friction": h.frost_friction,
             "mass_kg": h.mass_kg,
             "max_force_n": h.damage_force_n,
             "hold_force_n": h.hold_force_n,
-            "stiffness_n_m": h.stiffness_n_m,
             "wall_m": h.wall_m,
-            "fragile": h.variant != "solid",
+            "fragile": h.kind == "glass",
             "vibration_hz": h.frequency_hz,
             "vibration_amplitude_m": h.amplitude_m,
             "vibration_axis": np.asarray(h.axis),
@@ -335,10 +367,11 @@ class SlipperyVibrationTask(Task):
     def _refresh_estimate(self) -> None:
         self.skills.belief.estimate = self.estimator.estimate(self.ball)
 
-    def _ball_set_down(self) -> None:
-        """The skills put the ball back into the dish and let go: the drop check waits for
-        the next lift (ground-truth bookkeeping)."""
-        self._lifted = False
+    def _set_ball_friction(self, mu: float) -> None:
+        """Give the ball's surface the friction ``mu`` (the pads' contacts take it at the next
+        step: this task's pads have no friction anchors, see :meth:`__init__`)."""
+        self._cell.world.client.changeDynamics(self.ball.body_id, -1, lateralFriction=mu)
+        self._friction_now = mu
 
     # -- per tick bookkeeping (ground truth) ---------------------------------------------------
     def _ball_pos(self) -> Array:
@@ -355,6 +388,25 @@ class SlipperyVibrationTask(Task):
         assert frame is not None and self._obj is not None
         force = frame.truth.normal_force_n
         touching = bool(np.all(force > CONTACT_FORCE_N))
+        phase = self.episode.phase
+        if phase == "pick" and self._last_phase in ("held", "carry"):
+            # The skills set the ball back into the dish and let go (set_down): the drop check
+            # waits for the next lift.
+            self._lifted = False
+        self._last_phase = phase
+        h = self.condition
+        if h.frosted:
+            # The heated pads melt the frost where they press: μ follows their contact time.
+            # Where the ball rests on the (room-temperature) dish alone, it rests on its own
+            # melt: the melted μ (a frosted ball would otherwise be thrown out of the dish by
+            # a horizontal stroke). PyBullet has one μ per body: the pads' μ while they touch.
+            if touching:
+                self._contact_s += cell.dt_s
+                mu = h.friction_after(self._contact_s)
+            else:
+                mu = h.friction
+            if abs(mu - self._friction_now) > self.MELT_STEP:
+                self._set_ball_friction(mu)
         pos = self._ball_pos()
         bottom = float(pos[2]) - self.radius_m
         rise = bottom - self.platform.top_z_m
@@ -465,8 +517,9 @@ class SlipperyVibrationTask(Task):
             peak_force_n=cell.peak_pad_force_n,
             placement_error_m=err,
             object=self.spec.name,
-            variant=self.condition.variant,
-            fragile=self.condition.variant != "solid",
+            kind=self.condition.kind,
+            frosted=self.condition.frosted,
+            fragile=self.condition.kind == "glass",
             held_s=self._held_max_s,
             lift_m=self._max_lift_m,
             options_run=self.episode.options_run,

@@ -1,0 +1,171 @@
+"""SlipperyVibration's hidden conditions (issue 16): drawn as documented, felt by the sensors that
+should feel them (and not by pressure), and costly when the grasp ignores them."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import tdhl.envs  # noqa: F401  (registers the env ids)
+from tdhl.agents.policies.slippery_vibration import (
+    oracle_choice,
+    scripted_choice,
+    temperature_drop_k,
+)
+from tdhl.sim.catalog import load_catalog
+from tdhl.tasks.base import TaskSettings
+from tdhl.tasks.registry import task_entry
+from tdhl.tasks.slippery_vibration import (
+    SlipperyVibrationConfig,
+    SlipperyVibrationTask,
+    draw_ball,
+)
+
+
+@pytest.fixture(scope="module")
+def task() -> Iterator[SlipperyVibrationTask]:
+    t = SlipperyVibrationTask(TaskSettings(disturbance="none"))
+    yield t
+    t.close()
+
+
+def _seed_of(task: SlipperyVibrationTask, kind: str, frosted: bool) -> int:
+    for seed in range(60):
+        task.reset(seed)
+        if task.condition.kind == kind and task.condition.frosted == frosted:
+            return seed
+    raise AssertionError(f"no {kind} ball (frosted={frosted}) in seeds 0..59")
+
+
+def _play(task: SlipperyVibrationTask, pick: str) -> tuple[list[str], dict[str, object]]:
+    """Play ``pick`` in the pick phase, the oracle's choice elsewhere; (events, episode info)."""
+    events: list[str] = []
+    while not task.done() and len(events) < 8:
+        name = pick if task.phase == "pick" else oracle_choice(task)
+        events.append(task.run_option(task.option_index(name)).event)
+    return events, task.episode_info()
+
+
+def test_the_kinds_and_surfaces_are_drawn_with_their_documented_chances() -> None:
+    cfg = SlipperyVibrationConfig()
+    catalog = load_catalog()
+    base = catalog.get("glass_ball")
+    shells = {"stainless": catalog.materials["stainless"]}
+    rng, vib = np.random.default_rng(0), np.random.default_rng(1)
+    draws = [draw_ball(cfg, base, shells, rng, vib)[1] for _ in range(2000)]
+    glass = [h for h in draws if h.kind == "glass"]
+    steel = [h for h in draws if h.kind == "steel"]
+    assert abs(len(glass) / len(draws) - 0.4) < 0.035
+    assert not any(h.frosted for h in glass)  # a water-filled globe is never chilled
+    assert abs(sum(h.frosted for h in steel) / len(steel) - 0.7) < 0.04
+    assert all(0.036 <= h.mass_kg <= 0.041 and 6.5 <= h.damage_force_n <= 8.5 for h in glass)
+    assert all(0.255 <= h.mass_kg <= 0.27 and h.damage_force_n >= 400 for h in steel)
+    for h in draws:
+        if h.frosted:
+            assert h.temperature_c < 0 and 0.06 <= h.friction <= 0.075
+        else:
+            assert 21.5 <= h.temperature_c <= 22.5 and 0.12 <= h.friction <= 0.20
+
+
+def test_the_pads_melt_a_frosted_ball() -> None:
+    cfg = SlipperyVibrationConfig()
+    catalog = load_catalog()
+    shells = {"stainless": catalog.materials["stainless"]}
+    rng, vib = np.random.default_rng(3), np.random.default_rng(4)
+    h = next(
+        c
+        for c in (draw_ball(cfg, catalog.get("glass_ball"), shells, rng, vib)[1] for _ in range(50))
+        if c.frosted
+    )
+    mu = [h.friction_after(t) for t in np.linspace(0.0, 5.0, 51)]
+    assert mu[0] == h.frost_friction >= 0.55
+    assert h.friction_after(h.melt_delay_s) == mu[0]  # no melt before the frost reaches 0 °C
+    assert all(a >= b for a, b in itertools.pairwise(mu))
+    assert mu[-1] == pytest.approx(h.friction, abs=0.01)
+
+
+def test_the_temperature_tells_the_kinds_apart_and_pressure_does_not(
+    task: SlipperyVibrationTask,
+) -> None:
+    felt: dict[str, tuple[float, float]] = {}
+    for kind, frosted in (("glass", False), ("steel", False), ("steel", True)):
+        task.reset(_seed_of(task, kind, frosted))
+        assert task.run_option(task.option_index("probe_press")).event == "contact"
+        obs = task.observation()
+        drop = temperature_drop_k(task, obs)
+        assert drop is not None
+        force = np.mean([_feature(task, obs, f"pad{i}.force_n") for i in (0, 1)])
+        felt[f"{kind}{'-frost' if frosted else ''}"] = (drop, float(force))
+        # the scripted rule reads the drop: steel firm, glass light
+        choice = scripted_choice(task, obs)
+        assert choice == ("grasp_light_adaptive" if kind == "glass" else "grasp_firm_adaptive")
+    assert felt["glass"][0] < 9.2 < felt["steel"][0] < 16.0 < 28.5 < felt["steel-frost"][0]
+    # the same 3 N touch: the pressure arrays' reading does not say which kind it is
+    assert abs(felt["glass"][1] - felt["steel"][1]) < 0.3
+
+
+def _feature(task: SlipperyVibrationTask, obs: dict[str, np.ndarray], name: str) -> float:
+    from tdhl.agents.policies import tactile_feature
+
+    value = tactile_feature(task, obs, name)
+    assert value is not None
+    return value
+
+
+def test_the_wrong_grasp_costs(task: SlipperyVibrationTask) -> None:
+    # a frosted steel ball: the light grip lifts it, then loses it at height once melted
+    task.reset(_seed_of(task, "steel", True))
+    events, info = _play(task, "grasp_light_adaptive")
+    assert events[0] == "lifted" and not info["success"] and "dropped" in str(info["reason"])
+    # a wet steel ball slips out of a light grip at the lift (back into the dish)
+    task.reset(_seed_of(task, "steel", False))
+    assert task.run_option(task.option_index("grasp_light_fixed")).event == "slip"
+    assert not task.done() and task.phase == "pick"
+    # a glass globe breaks under the firm grip and is placed with the light one
+    seed = _seed_of(task, "glass", False)
+    task.reset(seed)
+    task.run_option(task.option_index("grasp_firm_fixed"))
+    assert task.done() and "crushed" in str(task.episode_info()["reason"])
+    task.reset(seed)
+    events, info = _play(task, "grasp_light_adaptive")
+    assert info["success"], info["reason"]
+
+
+def test_the_melt_reaches_the_physics_under_a_grip(task: SlipperyVibrationTask) -> None:
+    task.reset(_seed_of(task, "steel", True))
+    assert task.privileged()["friction_now"] < 0.1  # resting on its melt in the dish
+    mu = []
+    task.cell.listeners.append(lambda: mu.append(task.privileged()["friction_now"]))
+    try:
+        _play(task, "grasp_firm_fixed")
+    finally:
+        task.cell.listeners.pop()
+    assert max(mu) >= 0.55 and mu[-1] < 0.1  # the pads met dry frost and melted it
+
+
+def test_a_set_down_ball_is_not_a_drop(task: SlipperyVibrationTask) -> None:
+    task.reset(_seed_of(task, "steel", False))
+    assert task.run_option(task.option_index("grasp_firm_fixed")).event == "lifted"
+    assert task.run_option(task.option_index("set_down")).event == "released"
+    assert not task.done() and task.phase == "pick" and not task.dropped
+    assert task.run_option(task.option_index("grasp_firm_fixed")).event == "lifted"
+    assert not task.done()
+
+
+def test_a_random_flat_policy_never_succeeds() -> None:
+    env = gym.make(task_entry("slippery_vibration").env_id(flat=True), disturbance="none")
+    try:
+        for seed in range(3):
+            env.reset(seed=seed)
+            env.action_space.seed(seed)
+            for _ in range(300):
+                _, _, terminated, truncated, info = env.step(env.action_space.sample())
+                assert not info.get("success", False)
+                if terminated or truncated:
+                    break
+    finally:
+        env.close()
