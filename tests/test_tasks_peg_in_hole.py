@@ -234,6 +234,10 @@ def test_a_vision_error_of_three_clearances_needs_a_search() -> None:
         vision_error_range_m=(0.0015, 0.0015),
         tilt_max_rad=0.0,
         offset_max_m=0.0,
+        # A clean bore and a nominal grasp: the check is about the clearance alone.
+        low_grasp_probability=0.0,
+        burr_probability=0.0,
+        chip_probability=0.0,
     )
 
     def first_option(seed: int, option: str) -> tuple[str, bool | None]:

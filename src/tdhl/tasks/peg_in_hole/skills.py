@@ -4,8 +4,11 @@ Options (each runs the LAEL at 100 Hz through :class:`~tdhl.tasks.base.Motions` 
 tactile event or its own end): ``align_tactile`` (estimate tilt and offset from the pressure
 arrays, rotate the hand by −tilt, re-aim; a square peg's edge is a staircase on the taxel grid,
 so for it the estimate is refined while the peg slides one taxel up the pads against the
-fixture's top), ``insert_straight``, ``spiral_search``, ``wiggle``, ``retreat``, ``regrasp``
-(re-seat the peg on the table when it has slid too far up the pads). With 0.5 mm clearance a
+fixture's top), ``insert_straight``, ``spiral_search``, ``wiggle``, ``insert_gentle`` (push a
+stalled peg on at 3 mm/s: a burr's rate-dependent resistance stays below the grip's hold),
+``retreat`` (pull out; a retry aims where the peg went in), ``regrasp`` (re-seat the peg on the
+table when it has slid too far up the pads or was picked up too low: then its top is off the
+pads and the table is felt for from wherever the end is). With 0.5 mm clearance a
 straight insertion at the estimate only works once the in-hand pose is compensated (the tip misses
 by the offset plus ~55 mm·sin θ otherwise) *and* the view was clear; a spiral covers the vision
 error (its radius follows the reported uncertainty) but not much of an uncompensated grasp, and a
@@ -39,6 +42,7 @@ import numpy as np
 
 from tdhl.arrays import Array
 from tdhl.sim.scenes import TABLE_TOP_Z_M
+from tdhl.sim.ur5e import PAD_SIZE_M
 from tdhl.tasks.base import Motions, OptionAbort, OptionSpec, TaskCell
 from tdhl.tasks.peg_in_hole.config import PegInHoleConfig
 from tdhl.tasks.peg_in_hole.inhand import (
@@ -56,8 +60,10 @@ HoleEstimate = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class PegModel:
-    """The peg as the agent side knows it: the catalog model of the peg in the hand (its shape
-    and length are in the observation's estimate; the width follows from the model)."""
+    """The peg as the agent side knows it: the catalog model of the part in the hand. The agent
+    is assumed to know which part it assembles (a cell's program is written for its part), so
+    these are the model's true dimensions — its shape and length are in the observation's
+    estimate; the width across the pads follows from the model."""
 
     shape: str
     """``square`` | ``round``."""
@@ -76,8 +82,10 @@ class PegBelief:
     :meth:`PegMoves._reference` folds into :attr:`in_hand`."""
 
     hole_est: HoleEstimate
-    """The latest look at the hole (its height replaced by the felt surface once a spiral found
-    the hole: the fixture's top is where the tip touched it)."""
+    """Where the skills believe the hole is: the latest look (its height replaced by the felt
+    surface once a spiral found the hole: the fixture's top is where the tip touched it)."""
+    look: HoleEstimate
+    """The vision stand-in's latest look itself (what the observation's estimate shows)."""
     vision_bound_m: float
     """The uncertainty bound the vision estimate reports (m): the spiral's radius follows it."""
     in_hand: InHandEstimate
@@ -98,6 +106,10 @@ class PegBelief:
     """Ticks in a row with δ above the touch level (the slide event of an insertion)."""
     blind_ticks: int = 0
     """Ticks in a row the pads showed no usable in-hand estimate."""
+    found_xy: tuple[float, float] | None = None
+    """Where the believed tip was when the peg went into the bore (world xy, m): the hole as
+    touch found it, where a retry aims (after a retreat). Forgotten when the in-hand pose is
+    measured anew (the believed tip moves with it)."""
 
     @classmethod
     def nominal(cls, top_z_m: float, hole_est: HoleEstimate, vision_bound_m: float) -> PegBelief:
@@ -105,6 +117,7 @@ class PegBelief:
         pads' centre (the nominal grasp), the hole where the first look puts it."""
         return cls(
             hole_est=hole_est,
+            look=hole_est,
             vision_bound_m=vision_bound_m,
             in_hand=InHandEstimate(0.0, 0.0, top_z_m, True),
             ref_top_z_m=top_z_m,
@@ -136,7 +149,12 @@ class PegMoves:
 
     HOVER_CLEARANCE_M = 0.006
     """The tip waits this far above the (estimated) fixture top before a descent (m)."""
-    FAST_M_S = 0.08
+    FAST_M_S = 1.0
+    """Free-space moves (to hover, across to the regrasp spot): the UR5e's tool speed cap."""
+    FAST_ACCEL_M_S2 = 3.0
+    """Their acceleration (m/s²): what a UR5e program uses for a transfer move."""
+    EXTRACT_M_S = 0.05
+    """Pulling the peg out of the bore (m/s)."""
     APPROACH_M_S = 0.03
     TOUCH_M_S = 0.012
     """Descent speed near the fixture (m/s): slow enough that the touch event stops it within
@@ -155,8 +173,10 @@ class PegMoves:
     """Slip degree δ that counts as a touch (N): the onset of sliding in hand."""
     ENTER_DEPTH_M = 0.0015
     """Estimated depth below the fixture top from which a touch is a jam, not the rim (m)."""
-    SEAT_MARGIN_M = 0.0015
-    """Insertions aim this far past the success depth (m): the estimate's error margin."""
+    SEAT_MARGIN_M = 0.004
+    """Insertions aim this far past the success depth (m): the estimate's error margin (the
+    top edge's slide, read from the pressure image, can be over-stated by a few mm after a
+    regrasp)."""
 
     def __init__(
         self,
@@ -177,6 +197,7 @@ class PegMoves:
         """A new look of the vision stand-in at the hole (at each decision; every 10 ticks in
         flat control)."""
         self.belief.hole_est = hole_est
+        self.belief.look = hole_est
 
     # -- sensing -------------------------------------------------------------------------------
     def _sense(self) -> InHandEstimate:
@@ -230,7 +251,9 @@ class PegMoves:
 
     def _touched(self, start_shift: float) -> bool:
         """The tactile touch event: the peg starts to slide in the hand (slip onset δ, or the
-        top edge moving up the pads)."""
+        top edge moving up the pads). After a re-grip the slip estimate rings for a second or
+        so (single-tick spikes of up to ~1.6 N in free air): :meth:`PegSkills.regrasp` waits
+        for it to settle before any touch is judged."""
         frame = self.cell.frame
         slip = float(frame.slip) if frame is not None else 0.0
         return self._shift_m() - start_shift > self.TOUCH_SHIFT_M or slip > self.SLIP_TOUCH_N
@@ -250,17 +273,29 @@ class PegMoves:
         """Believe ``est`` as the in-hand pose, its top edge the new slide reference."""
         belief = self.belief
         belief.in_hand = est
+        belief.found_xy = None
         belief.ref_top_z_m = est.top_z_m
         belief.top_max_z_m = est.top_z_m
+
+    def aim_xy(self) -> Array:
+        """Where an insertion or search aims the tip (world xy, m): where the peg went into the
+        bore before, else the hole estimate."""
+        belief = self.belief
+        out: Array = np.asarray(
+            belief.found_xy if belief.found_xy is not None else belief.hole_est[:2], dtype=float
+        )
+        return out
 
     # -- motion helpers ------------------------------------------------------------------------
     def _hover(self, motions: Motions, xy: Array | None = None) -> None:
         """Bring the believed tip above the estimated hole (or ``xy``) at hover height."""
         est = self.belief.hole_est
-        target_xy = np.asarray(est[:2]) if xy is None else np.asarray(xy)
+        target_xy = self.aim_xy() if xy is None else np.asarray(xy)
         tip = np.array([target_xy[0], target_xy[1], est[2] + self.HOVER_CLEARANCE_M])
         pose = hand_pose(self._tcp_for_tip(tip), self.belief.phi_rad)
-        if not motions.move(pose, self.FAST_M_S, timeout_s=3.0, tol_m=5e-4):
+        if not motions.move(
+            pose, self.FAST_M_S, timeout_s=3.0, tol_m=1e-3, accel_m_s2=self.FAST_ACCEL_M_S2
+        ):
             raise OptionAbort("failed", "hover pose not reached")
         self._reference(motions)
 
@@ -336,12 +371,19 @@ class PegMoves:
         tcp = self.cell.robot.tcp_pose_world()[:3, 3]
         depth = max(self._depth_est_m(), 0.0)
         up = tcp + np.array([0.0, 0.0, depth + self.HOVER_CLEARANCE_M])
-        motions.move(hand_pose(up, self.belief.phi_rad), 0.02, timeout_s=3.0, tol_m=5e-4)
+        # A free move up (the tolerance is the LAEL's: after some contacts it holds a pose
+        # with up to ~0.8 mm of steady error).
+        motions.move(
+            hand_pose(up, self.belief.phi_rad), self.EXTRACT_M_S, timeout_s=3.0, tol_m=1.5e-3
+        )
 
-    def _push_in(self, motions: Motions) -> str:
+    def _push_in(
+        self, motions: Motions, slow_m_s: float | None = None, slow_for_m: float = 0.0
+    ) -> str:
         """Insert from wherever the tip is in the hole: 'seated' at the target depth, 'jammed'
         when the peg slides in the hand instead of going down (the top edge moving up the pads,
-        or the slip onset)."""
+        or the slip onset). With ``slow_m_s`` the first ``slow_for_m`` go at that speed (a
+        low-force push: the rate-dependent resistance of a burr stays below the grip's hold)."""
         cell = self.cell
         belief = self.belief
         target_depth = self.config.success_depth_m + self.SEAT_MARGIN_M
@@ -360,7 +402,10 @@ class PegMoves:
         xyz = tcp.copy()
         pad_y = self.pad_geometry.pad_y_m
         toward_pad1 = float(np.sign(pad_y[1] - pad_y[0]))
-        for _ in range(int((remaining / self.INSERT_M_S + 1.0) / cell.dt_s)):
+        slow_until_z = float(tcp[2]) - slow_for_m
+        slow = self.INSERT_M_S if slow_m_s is None else slow_m_s
+        duration_s = min(slow_for_m, remaining) / slow + remaining / self.INSERT_M_S + 1.0
+        for _ in range(int(duration_s / cell.dt_s)):
             frame = cell.frame
             imbalance = 0.0
             if frame is not None and frame.film.shape[1]:
@@ -369,14 +414,22 @@ class PegMoves:
             if abs(imbalance) > self.COMPLY_DEADBAND_N:
                 step = self.COMPLY_M_S_PER_N * (abs(imbalance) - self.COMPLY_DEADBAND_N)
                 xyz[1] += toward_pad1 * math.copysign(min(step, 0.01), imbalance) * cell.dt_s
-            xyz[2] = max(float(goal[2]), xyz[2] - self.INSERT_M_S * cell.dt_s)
-            twist = np.array([0.0, 0.0, -self.INSERT_M_S, 0.0, 0.0, 0.0])
+            speed = slow if xyz[2] > slow_until_z else self.INSERT_M_S
+            xyz[2] = max(float(goal[2]), xyz[2] - speed * cell.dt_s)
+            twist = np.array([0.0, 0.0, -speed, 0.0, 0.0, 0.0])
             cell.controller.servo(hand_pose(xyz, belief.phi_rad), twist)
             motions.tick()
-            if self._depth_est_m() >= target_depth:
+            depth = self._depth_est_m()
+            if depth >= target_depth:
                 self._stop_here()
                 return "seated"
-            if self._shift_m() - start > self.JAM_SHIFT_M or self._sliding():
+            if belief.found_xy is None and depth > self.ENTER_DEPTH_M:
+                tip = self._tip_world(cell.robot.tcp_pose_world()[:3, 3], self._shift_m())
+                belief.found_xy = (float(tip[0]), float(tip[1]))
+            # A slow push watches the slide of the top edge alone: at a few mm/s the peg's
+            # rubbing on the bore's wall shows slip-degree spikes that are no slide in the hand.
+            sliding = self._sliding()
+            if self._shift_m() - start > self.JAM_SHIFT_M or (sliding and slow_m_s is None):
                 self._stop_here()
                 self._back_off(motions, 0.0003)
                 return "jammed"
@@ -425,6 +478,86 @@ class PegSkills(PegMoves):
     WIGGLE_S = 1.5
     WIGGLE_PRESS_M_S = 0.001
     """Descent while rocking (m/s): 1.5 mm over the whole wiggle at most."""
+
+    REGRASP_SETTLE_S = 0.15
+    """Wait after letting go, so the peg stands still before the hand moves around it (s)."""
+    REGRASP_CLOSE_M_S = 0.15
+    """Finger speed of the re-close (m/s): the gripper's fastest; the fingers meet the peg
+    together (gear-coupled), so it is not pushed over."""
+    REGRASP_QUIET_TICKS = 8
+    """Ticks in a row with the slip estimate below 0.5 N that count as settled after a re-grip."""
+    REGRASP_QUIET_MAX_S = 1.5
+    REGRASP_REPOSE_M_S = 0.2
+    """Open hand moving to the new grasp height around the standing peg (m/s)."""
+    FEEL_M_S = 0.05
+    """Descent speed while feeling for the table with the peg's end at an unknown height (m/s)."""
+    FEEL_FLOOR_M = 0.014
+    """The lowest the TCP goes while feeling for the table (m above it): the pads' lower edge
+    stays clear of it."""
+    GENTLE_M_S = 0.003
+    """``insert_gentle``'s push speed (m/s): a low insertion force."""
+    GENTLE_FOR_M = 0.006
+    """How far past where the peg stalled ``insert_gentle`` pushes slowly (m), then at the
+    insertion speed."""
+
+    def _transfer(self, motions: Motions, pose: Array) -> bool:
+        """A free-space move at the arm's pace (:attr:`FAST_M_S`, :attr:`FAST_ACCEL_M_S2`)."""
+        return motions.move(
+            pose, self.FAST_M_S, timeout_s=3.0, tol_m=2e-3, accel_m_s2=self.FAST_ACCEL_M_S2
+        )
+
+    def _close_fast(self, motions: Motions) -> float:
+        """Close on the standing peg at :attr:`REGRASP_CLOSE_M_S` with the task's grip until the
+        fingers stall (5 still ticks); returns the opening (m)."""
+        cell = self.cell
+        cell.grip(self.config.grip_force_n, speed_m_s=self.REGRASP_CLOSE_M_S)
+        robot = cell.robot
+        still = 0
+        prev = robot.opening_m()
+        for _ in range(int(1.5 / cell.dt_s)):
+            motions.tick()
+            now = robot.opening_m()
+            still = still + 1 if abs(now - prev) < 1e-4 else 0
+            prev = now
+            if still >= 5:
+                break
+        return robot.opening_m()
+
+    def top_unseen(self) -> bool:
+        """Whether the pads are loaded up to their upper rim, so the peg's top is above them and
+        its height in the hand unknown (the pressure image: contact over the pads' whole
+        height; the in-hand estimate is invalid)."""
+        frame = self.cell.frame
+        if frame is None or float(frame.pressure.sum()) < 1.0 or self._sense().valid:
+            return False
+        # Load in the pads' upper rows (columns near the top of each pad, hand z).
+        geo = self.pad_geometry
+        for k in range(frame.pressure.shape[0]):
+            p = np.asarray(frame.pressure[k], dtype=float)
+            z = geo.col_z_m[k]
+            top_cols = z > float(z.max()) - 0.002
+            if float(p[:, top_cols].sum()) < 0.05 * float(p.sum()):
+                return False
+        return True
+
+    def _feel_table(self, motions: Motions) -> None:
+        """Descend until the peg's end touches the table (slip onset δ or the top edge moving),
+        from a height where where that end is is unknown."""
+        cell = self.cell
+        tcp = cell.robot.tcp_pose_world()[:3, 3]
+        floor = np.array([tcp[0], tcp[1], TABLE_TOP_Z_M + self.FEEL_FLOOR_M])
+        start = self._shift_m()
+        travel_s = float(tcp[2] - floor[2]) / self.FEEL_M_S + 1.0
+        touched = motions.move(
+            hand_pose(floor, self.belief.phi_rad),
+            self.FEEL_M_S,
+            timeout_s=travel_s,
+            tol_m=5e-4,
+            until=lambda: self._touched(start),
+        )
+        self._stop_here()
+        if not touched:
+            raise OptionAbort("failed", "the table was not felt")
 
     def _after(self, event: str) -> str:
         """The phase an option's event leads to (:data:`PHASE_AFTER`); returns the event."""
@@ -528,8 +661,11 @@ class PegSkills(PegMoves):
                 return self._after("contact")
             xyz = centre + np.array([r * math.cos(angle), r * math.sin(angle), 0.0])
             xyz[2] = z_cmd
+            # Relative steps: a steady error of the LAEL's hold (up to ~0.8 mm after some
+            # contacts) shifts the whole spiral alike, so the step waits for the segment's end
+            # within 1 mm, not for the error to vanish.
             motions.move(
-                hand_pose(xyz, belief.phi_rad), self.SPIRAL_SPEED_M_S, timeout_s=0.3, tol_m=2e-4
+                hand_pose(xyz, belief.phi_rad), self.SPIRAL_SPEED_M_S, timeout_s=0.3, tol_m=1e-3
             )
             start = self._shift_m()
             belief.slip_ticks = 0
@@ -586,13 +722,22 @@ class PegSkills(PegMoves):
             return self._after("seated")
         return self._after(self._push_in(motions))
 
+    def insert_gentle(self, motions: Motions) -> str:
+        """``insert_gentle``: push a stalled peg on slowly — a low insertion force — for a few
+        mm, then at the insertion speed."""
+        return self._after(self._push_in(motions, self.GENTLE_M_S, self.GENTLE_FOR_M))
+
     def retreat(self, motions: Motions) -> str:
-        """``retreat``: pull clear to hover height, re-squeeze the grip."""
+        """``retreat``: pull clear to hover height, re-squeeze the grip. An aligned peg stays
+        aligned (phase ``aligned``: a retry aims where the peg went in, if it did)."""
         self._lift_clear(motions)
         self.cell.grip(self.config.grip_force_n)
         motions.wait(0.05)
         self._reference(motions)
-        return self._after("retreated")
+        event = self._after("retreated")
+        if self.belief.aligns > 0:
+            self.belief.phase = "aligned"
+        return event
 
     def regrasp(self, motions: Motions) -> str:
         """``regrasp``: stand the peg on the table beside the fixture, open, re-close with the
@@ -611,26 +756,38 @@ class PegSkills(PegMoves):
         # Across above the fixture's top, then down to hover over the table.
         tcp = cell.robot.tcp_pose_world()[:3, 3]
         above = self._tcp_for_tip(np.array([spot[0], spot[1], self._tip_world(tcp)[2]]))
-        if not motions.move(hand_pose(above, belief.phi_rad), self.FAST_M_S, timeout_s=3.0):
+        if not self._transfer(motions, hand_pose(above, belief.phi_rad)):
             raise OptionAbort("failed", "regrasp spot not reached")
-        tip = np.array([spot[0], spot[1], TABLE_TOP_Z_M + self.HOVER_CLEARANCE_M])
-        if not motions.move(hand_pose(self._tcp_for_tip(tip), belief.phi_rad), self.FAST_M_S):
-            raise OptionAbort("failed", "regrasp hover not reached")
-        self._reference(motions)
-        if self._descend_until_touch(motions, TABLE_TOP_Z_M, self.REGRASP_REACH_M) != "touch":
-            raise OptionAbort("failed", "the table was not felt")
+        if self.top_unseen():
+            # The pads are covered to their upper rim: the peg's top is above them, how far is
+            # unknown, so its end is at least L − 10 mm below the TCP. Down fast until that
+            # lowest end would be just above the table, then feel for it.
+            tcp = cell.robot.tcp_pose_world()[:3, 3]
+            low_end_m = self.peg.length_m - PAD_SIZE_M / 2
+            start = np.array([tcp[0], tcp[1], TABLE_TOP_Z_M + self.HOVER_CLEARANCE_M + low_end_m])
+            if start[2] < tcp[2]:
+                self._transfer(motions, hand_pose(start, belief.phi_rad))
+            self._feel_table(motions)
+        else:
+            tip = np.array([spot[0], spot[1], TABLE_TOP_Z_M + self.HOVER_CLEARANCE_M])
+            hover = hand_pose(self._tcp_for_tip(tip), belief.phi_rad)
+            if not self._transfer(motions, hover):
+                raise OptionAbort("failed", "regrasp hover not reached")
+            self._reference(motions)
+            if self._descend_until_touch(motions, TABLE_TOP_Z_M, self.REGRASP_REACH_M) != "touch":
+                raise OptionAbort("failed", "the table was not felt")
         # The table's height is known; the felt one only tells where the tip is in the hand.
         table_z = TABLE_TOP_Z_M
         motions.wait(0.05)
         # Let go: the peg settles standing on its end face.
         cell.release()
-        motions.wait(0.35)
+        motions.wait(self.REGRASP_SETTLE_S)
         # Re-close upright with the top at the nominal height on the pads.
         tcp = cell.robot.tcp_pose_world()[:3, 3]
         target = np.array([tcp[0], tcp[1], table_z + self.peg.length_m - cfg.top_nominal_m])
         belief.phi_rad = 0.0
-        motions.move(hand_pose(target, 0.0), 0.03, timeout_s=2.0, tol_m=3e-4)
-        opening = motions.close(cfg.grip_force_n)
+        motions.move(hand_pose(target, 0.0), self.REGRASP_REPOSE_M_S, timeout_s=2.0, tol_m=3e-4)
+        opening = self._close_fast(motions)
         if opening < 0.5 * self.peg.width_m:
             raise OptionAbort("failed", "regrasp closed on nothing")
         samples = []
@@ -642,10 +799,25 @@ class PegSkills(PegMoves):
             raise OptionAbort("failed", "regrasp: the pads do not show the peg")
         # A new grasp: its height is known again, its tilt and offset are for align_tactile.
         self._take_estimate(InHandEstimate(0.0, 0.0, grasp.top_z_m, True))
+        # After a re-grip the slip estimate rings for a second or so (spikes up to ~1.6 N in
+        # free air): the touch events of a search would fire on it. Let it settle first.
+        quiet = 0
+        for _ in range(int(self.REGRASP_QUIET_MAX_S / cell.dt_s)):
+            motions.tick()
+            frame = cell.frame
+            quiet = quiet + 1 if frame is not None and float(frame.slip) < 0.5 else 0
+            if quiet >= self.REGRASP_QUIET_TICKS:
+                break
         # Up and back above the hole.
         tcp = cell.robot.tcp_pose_world()[:3, 3]
         up = tcp + np.array([0.0, 0.0, 0.045 + self.HOVER_CLEARANCE_M + 0.005])
-        motions.move(hand_pose(up, 0.0), self.FAST_M_S, timeout_s=2.0, tol_m=1e-3)
+        motions.move(
+            hand_pose(up, 0.0),
+            self.FAST_M_S,
+            timeout_s=2.0,
+            tol_m=1e-3,
+            accel_m_s2=self.FAST_ACCEL_M_S2,
+        )
         self._hover(motions)
         return self._after("regrasped")
 
@@ -706,6 +878,14 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
         "rock the hand ±0.8° about the closing axis at 2 Hz with a light push for up to 1.5 s, "
         "stopping when the peg slides in the hand; then push on",
         run=PegSkills.wiggle,
+        r_high=insertion_r_high,
+    ),
+    OptionSpec(
+        "insert_gentle",
+        ("jammed",),
+        "push the stalled peg on at 3 mm/s (a low insertion force) for 6 mm, then at 12 mm/s to "
+        "21 mm depth unless it jams",
+        run=PegSkills.insert_gentle,
         r_high=insertion_r_high,
     ),
     OptionSpec(

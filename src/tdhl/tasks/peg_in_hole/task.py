@@ -49,6 +49,10 @@ PARK_XY_M = ((1.00, 0.45), (1.00, -0.45))
 """Where unused fixtures wait (world, m): on the table, out of the arm's and obstacle's way."""
 PEG_PARK_XY_M = ((1.05, 0.25), (1.05, -0.25))
 """Where unused pegs wait, standing on the table (world, m)."""
+CHIP_PARK_XY_M = (1.10, 0.0)
+"""Where the swarf chip waits when no bore holds it (world, m)."""
+SIDES = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))
+"""The bore walls a chip can lodge against (unit directions from the hole's axis)."""
 
 
 @dataclass(frozen=True)
@@ -64,12 +68,51 @@ class PegHoleCondition:
     vision_clear: bool
     hole_error_xy_m: tuple[float, float]
     """The episode's systematic error of the hole estimate (estimate − truth, m)."""
+    grasp: str = "nominal"
+    """``nominal`` (the top on the pads) | ``low`` (picked up near its lower end: the top out of
+    the pads' view, too little of the peg below the fingers; needs a regrasp)."""
+    fit: str = "clean"
+    """``clean`` | ``burr`` (a burr ring in the bore: shave through slowly) | ``chip`` (a swarf
+    chip lodged in the bore: pull out so it falls clear, then insert again)."""
+    fit_depth_m: float = 0.0
+    """Depth below the fixture top of the burr's start or the chip's upper face (m; 0: clean)."""
+
+
+def draw_fit(
+    rng: np.random.Generator, cfg: PegInHoleConfig
+) -> tuple[bool, float, str, float, tuple[float, float]]:
+    """One episode's grasp height and bore fit, from its ``fit`` stream: (low grasp, the low
+    grasp's top height (m, drawn whether used or not), ``clean`` | ``burr`` | ``chip``, the
+    burr's start or the chip's top depth (m; 0 for clean), the wall a chip lodges against)."""
+    low = bool(rng.random() < cfg.low_grasp_probability)
+    low_top = float(rng.uniform(*cfg.low_grasp_top_range_m))
+    u = float(rng.random())
+    fit = "burr" if u < cfg.burr_probability else "clean"
+    if cfg.burr_probability <= u < cfg.burr_probability + cfg.chip_probability:
+        fit = "chip"
+    depth_range = cfg.chip_depth_range_m if fit == "chip" else cfg.burr_depth_range_m
+    fit_depth = float(rng.uniform(*depth_range)) if fit != "clean" else 0.0
+    side = SIDES[int(rng.integers(len(SIDES)))]
+    return low, low_top, fit, fit_depth, side
 
 
 def _force_limit(task: PegInHoleTask) -> str | None:
+    """The assembly force limit: peg–fixture contacts only (the pads' grip is not counted)."""
     peak = task._peak_force_n()
     limit = task.config.force_limit_n
     return f"force limit: {peak:.1f} N > {limit:.0f} N" if peak > limit else None
+
+
+def _crushed(task: PegInHoleTask) -> str | None:
+    """The grip's own limit: the pads' peak force above the peg material's damage force."""
+    peak = task.cell.peak_pad_force_n
+    limit = task._damage_force_n()
+    return f"crushed: grip {peak:.1f} N >= {limit:.0f} N" if peak >= limit else None
+
+
+def _damaged(task: PegInHoleTask) -> str | None:
+    """A galled burr, a peg seized on a chip, or the hand driven onto the fixture."""
+    return task._damage
 
 
 def _dropped(task: PegInHoleTask) -> str | None:
@@ -86,7 +129,9 @@ class PegInHoleTask(Task):
     Phases: ``free`` (held above the fixture, in-hand pose not compensated), ``aligned``
     (compensated from touch), ``contact`` (the tip rests on the fixture's top, outside the hole),
     ``jammed`` (partly inserted and stuck). An episode ends once an insertion reaches its depth
-    (judged from ground truth), or on a force above the limit, a drop, timeout or instability.
+    (judged from ground truth), or on an assembly force above the limit, a grip above the peg's
+    damage force, a galled burr, a seized chip, the hand hitting the fixture, a drop, the time
+    budget or instability.
     """
 
     name = "peg_in_hole"
@@ -103,11 +148,20 @@ class PegInHoleTask(Task):
         "contact": "retreat",
         "jammed": "retreat",
     }
-    streams: ClassVar[SeedStreams] = SeedStreams(sensors=5, extra=(("grasp", 4), ("materials", 6)))
+    streams: ClassVar[SeedStreams] = SeedStreams(
+        sensors=5, extra=(("grasp", 4), ("materials", 6), ("fit", 7))
+    )
     """The in-hand pose is drawn from its own stream (``grasp``), the sensors from 5, the peg's
-    material draw (``material_randomization`` only) from ``materials``."""
+    material draw (``material_randomization`` only) from ``materials``, the grasp height and the
+    bore's fit (burr, chip) from ``fit``."""
+    default_timeout_s: ClassVar[float] = 12.0
+    """The episode's time budget (simulated s): an oracle episode takes 3–8 s (a regrasp ~2 s,
+    shaving through a burr ~1.5 s more); a wrong recovery loop (retreat and retry into a galled
+    bore, search on a peg held too low) runs out of it."""
     terminations: ClassVar[tuple[Termination, ...]] = (
         Termination("force_limit", _force_limit),
+        Termination("crush", _crushed),
+        Termination("damage", _damaged),
         Termination("drop", _dropped),
         TIMEOUT,
         unstable(_peg_body),
@@ -119,6 +173,14 @@ class PegInHoleTask(Task):
     """Control ticks the sensors run after their reset at the episode start (film lag)."""
 
     skills: PegSkills
+    _damage: str | None = None
+    """Why the assembly is damaged (a galled burr, a seized chip, a collision); None: intact."""
+    _chip_state = "none"
+    """``none`` | ``lodged`` | ``pressed`` (the peg's end came down on it) | ``cleared`` (pulled
+    back out: it fell clear)."""
+    _chip_impulse_n_s = 0.0
+    """The press on the chip so far (∫ contact force dt, N·s)."""
+    _hand_down_m_s = 0.0
     _material: Material | None = None
     """The episode's drawn peg material (``material_randomization``); None: the catalog's."""
 
@@ -160,6 +222,7 @@ class PegInHoleTask(Task):
         cfg = self.config
         top_z = TABLE_TOP_Z_M + 0.005 + cfg.hole_depth_m
         longest = max(p.length_m for p in self._pegs)
+        # (A low grasp's tip starts ~30 mm higher: less of the peg hangs below the pads.)
         self._stage_z = top_z + cfg.stage_clearance_m + longest - cfg.top_nominal_m
         stage = hand_pose([cfg.hole_centre_xy[0], cfg.hole_centre_xy[1], self._stage_z], 0.0)
         cell.controller.move_to(stage, 0.25)
@@ -173,12 +236,31 @@ class PegInHoleTask(Task):
         )
         cell.robot.reset()
         cell.controller.reset()
+        # The swarf chip of the ``chip`` condition: a small static block, parked until an
+        # episode lodges it in the bore.
+        c = cell.world.client
+        chip_half = (0.0015, 0.003, 0.0015)
+        shape_id = c.createCollisionShape(c.GEOM_BOX, halfExtents=chip_half)
+        visual_id = c.createVisualShape(
+            c.GEOM_BOX, halfExtents=chip_half, rgbaColor=(0.6, 0.6, 0.65, 1.0)
+        )
+        self._chip_id = int(
+            c.createMultiBody(
+                baseMass=0.0,
+                baseCollisionShapeIndex=shape_id,
+                baseVisualShapeIndex=visual_id,
+                basePosition=(*CHIP_PARK_XY_M, TABLE_TOP_Z_M + 0.001),
+            )
+        )
+        self._chip_half_m = chip_half
         cell.snapshot()
         cell.listeners.append(self._on_tick)
         self.metrics = MetricsRecorder(dt_s=cell.dt_s)
         self._peg: _PegKind = self._pegs[0]
         self._fixture: PegHoleFixture = next(iter(self._fixtures.values()))
         self._hook_name = "peg_fixture_force"
+        self._burr = _BurrState()
+        self._chip_force_step_n = 0.0
         self.begin_episode(0, "free")
 
     # -- Task interface ------------------------------------------------------------------------
@@ -236,6 +318,10 @@ class PegInHoleTask(Task):
         # The in-hand pose, then the grasp.
         tilt = float(rng_grasp.uniform(-cfg.tilt_max_rad, cfg.tilt_max_rad))
         off_x, off_z = (float(v) for v in rng_grasp.uniform(-cfg.offset_max_m, cfg.offset_max_m, 2))
+        # The grasp height and the bore's fit: their own stream, so the draws above are what
+        # they were before these conditions existed.
+        draw = draw_fit(self.streams.rng(seed, "fit"), cfg)
+        low, low_top, fit, fit_depth, side = draw
         self.condition = PegHoleCondition(
             peg.shape,
             tilt,
@@ -243,8 +329,17 @@ class PegInHoleTask(Task):
             self.hole_xy,
             clear,
             (float(bias[0]), float(bias[1])),
+            grasp="low" if low else "nominal",
+            fit=fit,
+            fit_depth_m=fit_depth,
         )
-        self._place_peg_in_hand(peg, tilt, off_x, cfg.top_nominal_m + off_z)
+        self._place_chip(side if fit == "chip" else None, fit_depth, peg)
+        self._burr = _BurrState()
+        self._chip_state = "lodged" if fit == "chip" else "none"
+        self._damage = None
+        self._hand_down_m_s = 0.0
+        top = low_top if low else cfg.top_nominal_m + off_z
+        self._place_peg_in_hand(peg, tilt, off_x, top)
         cell.start_clock()
         stage_xy = (float(cfg.hole_centre_xy[0]), float(cfg.hole_centre_xy[1]))
         regrasp_xy = (self.hole_xy[0] + PegSkills.REGRASP_SIDE_M, self.hole_xy[1])
@@ -255,6 +350,8 @@ class PegInHoleTask(Task):
             keep_clear_xy=(self.hole_xy, stage_xy, regrasp_xy),
         )
         self._fixture_force_step_n = 0.0
+        self._chip_force_step_n = 0.0
+        self._chip_impulse_n_s = 0.0
         self._peak_fixture_force_n = 0.0
         cell.world.add_hook(self._hook_name, self._on_physics_step)
         self.metrics.reset()
@@ -306,15 +403,106 @@ class PegInHoleTask(Task):
         for _ in range(self.SENSOR_SETTLE_TICKS):
             cell.controller.step()
 
+    def _place_chip(self, side: tuple[float, float] | None, depth_m: float, peg: _PegKind) -> None:
+        """Lodge the chip against the bore's wall on ``side`` with its upper face ``depth_m``
+        below the fixture top, reaching :attr:`PegInHoleConfig.chip_protrusion_m` into the bore
+        (None: park it)."""
+        c = self._cell.world.client
+        if side is None:
+            c.resetBasePositionAndOrientation(
+                self._chip_id, (*CHIP_PARK_XY_M, TABLE_TOP_Z_M + 0.001), (0, 0, 0, 1)
+            )
+            return
+        hx, _, hz = self._chip_half_m
+        wall_m = peg.width_m / 2 + self.config.clearance_m
+        # The block's long side along the wall; its inner face the protrusion inside the wall.
+        centre_r = wall_m - self.config.chip_protrusion_m + hx
+        xy = np.asarray(self.hole_xy) + centre_r * np.asarray(side)
+        yaw = 0.0 if side[1] == 0.0 else math.pi / 2
+        z = self.hole_top_z - depth_m - hz
+        quat = c.getQuaternionFromEuler((0.0, 0.0, yaw))
+        c.resetBasePositionAndOrientation(self._chip_id, (float(xy[0]), float(xy[1]), z), quat)
+
+    def _damage_force_n(self) -> float:
+        """The grip force that damages the peg (N): its material's (the drawn one with
+        ``material_randomization``)."""
+        material = self._material or self._peg.spec.parts[0].material
+        return float(material.max_force_n)
+
     def _on_physics_step(self, world: Any) -> None:
         # Contact forces of the previous step (the hook runs before each step): the peg–fixture
         # peak is tracked at the physics rate, so a wedging spike between ticks is not missed.
+        # The assembly force: the normal forces of the peg's contacts with the fixture and with
+        # a chip in its bore, and the burr's resistance (also a peg–fixture contact force).
+        c = world.client
+        peg = self._peg.obj.body_id
         total = 0.0
-        for cp in world.client.getContactPoints(
-            bodyA=self._peg.obj.body_id, bodyB=self._fixture.body_id
-        ):
+        for cp in c.getContactPoints(bodyA=peg, bodyB=self._fixture.body_id):
             total += float(cp[9])
+        if self._chip_state in ("lodged", "pressed"):
+            chip = 0.0
+            for cp in c.getContactPoints(bodyA=peg, bodyB=self._chip_id):
+                chip += float(cp[9])
+            self._chip_force_step_n = max(self._chip_force_step_n, chip)
+            total += chip
+        if self.condition.fit == "burr" and not self._burr.shaved:
+            total += self._burr_push(c, peg)
         self._fixture_force_step_n = max(self._fixture_force_step_n, total)
+
+    def _burr_push(self, c: Any, peg: int) -> float:
+        """Apply the burr's resistance to a peg whose end is in the burred band (N, upward):
+        static plus a rate term in the insertion speed — the hand's descent, measured once per
+        control tick (the peg's own speed would close a stiff loop on a 65 g body)."""
+        cfg = self.config
+        start = self.condition.fit_depth_m
+        depth = self._depth_m()
+        if not start <= depth <= start + cfg.burr_band_m:
+            return 0.0
+        speed = max(self._hand_down_m_s, 0.0)
+        force = min(1.0, speed / 0.0005) * cfg.burr_static_n + cfg.burr_rate_n_s_m * speed
+        pos, _ = c.getBasePositionAndOrientation(peg)
+        c.applyExternalForce(peg, -1, (0.0, 0.0, force), pos, c.WORLD_FRAME)
+        return force
+
+    def _update_fit(self) -> None:
+        """Once per control tick: the burr's and the chip's state from the peg's end (ground
+        truth), and the damage a wrong recovery does."""
+        cfg = self.config
+        cond = self.condition
+        depth = self._depth_m()
+        if cond.fit == "burr" and not self._burr.shaved:
+            burr = self._burr
+            start = cond.fit_depth_m
+            # Engaged: the burr's push holds the end at the band's edge (a tick sees it a
+            # little above, between the physics steps that push it back).
+            in_band = depth >= start - 0.0003
+            fast = in_band and self._hand_down_m_s > cfg.burr_gall_speed_m_s
+            if fast and not burr.fast:
+                burr.hits += 1
+            burr.fast = fast
+            burr.entered = burr.entered or in_band
+            if depth >= start + cfg.burr_band_m:
+                burr.shaved = True
+            elif burr.hits >= 2:
+                self._damage = "galled: the burr was driven into at speed again"
+            elif burr.entered and depth < start - 0.0015:
+                self._damage = "galled: the peg was pulled back across the burr"
+        if self._chip_state != "none":
+            pressed = self._chip_force_step_n > 1.0
+            self._chip_impulse_n_s += self._chip_force_step_n * self._cell.dt_s
+            self._chip_force_step_n = 0.0
+            top = cond.fit_depth_m
+            if self._chip_state == "lodged" and pressed:
+                self._chip_state = "pressed"
+            if self._chip_impulse_n_s > cfg.chip_seize_impulse_n_s:
+                self._damage = (
+                    f"seized: the chip was pressed into the gap ({self._chip_impulse_n_s:.2f} N·s)"
+                )
+            if self._chip_state == "pressed" and depth < top - 0.001:
+                # Pulled back 1 mm (more than a jam's 0.3 mm back-off): the chip, caught on the
+                # peg's edge, comes up with it and falls clear of the bore.
+                self._chip_state = "cleared"
+                self._place_chip(None, 0.0, self._peg)
 
     def privileged(self) -> dict[str, Any]:
         pose = self._in_hand_truth()
@@ -327,6 +515,11 @@ class PegInHoleTask(Task):
             "hole_top_z_m": self.hole_top_z,
             "hole_error_xy_m": np.asarray(belief.hole_est[:2]) - np.asarray(self.hole_xy),
             "vision_clear": self.condition.vision_clear,
+            "grasp": self.condition.grasp,
+            "fit": self.condition.fit,
+            "fit_depth_m": self.condition.fit_depth_m,
+            "chip_state": self._chip_state,
+            "burr_hits": self._burr.hits,
             "tilt_rad": pose.tilt_rad,
             "offset_x_m": pose.axis_x_m,
             "top_z_m": pose.top_z_m,
@@ -343,9 +536,9 @@ class PegInHoleTask(Task):
     def estimate(self) -> NDArray[np.float32]:
         """[hole x, y, top z (m, world), square, round, uncertainty bound (m), peg length (m)].
 
-        The hole is the agent side's estimate: the latest look, its height the felt fixture top
-        once a spiral found the hole."""
-        est = self.skills.belief.hole_est
+        The hole is the vision stand-in's latest look (what the skills felt — the fixture top
+        where a spiral touched it — stays in their belief, not in this estimate)."""
+        est = self.skills.belief.look
         out = np.array(
             [
                 est[0],
@@ -373,10 +566,16 @@ class PegInHoleTask(Task):
         return np.asarray(pos, dtype=float), np.array(c.getMatrixFromQuaternion(quat)).reshape(3, 3)
 
     def _depth_m(self) -> float:
-        """Insertion depth (m): fixture top minus the height of the peg's bottom-face centre."""
+        """Insertion depth (m): fixture top minus the height of the peg's bottom-face centre —
+        where that centre is inside the bore; elsewhere (beside the fixture, on the table) at
+        most 0: a peg stood on the table is not inserted."""
         pos, rot = self._peg_pose()
         bottom = pos - rot[:, 2] * (self._peg.length_m / 2)
-        return float(self.hole_top_z - bottom[2])
+        depth = float(self.hole_top_z - bottom[2])
+        off_axis_m = math.hypot(bottom[0] - self.hole_xy[0], bottom[1] - self.hole_xy[1])
+        if off_axis_m > self._peg.width_m / 2 + self.config.clearance_m:
+            return min(depth, 0.0)
+        return depth
 
     def _in_hand_truth(self) -> InHandEstimate:
         """The realised in-hand pose in the hand frame (same convention as the estimator)."""
@@ -398,12 +597,13 @@ class PegInHoleTask(Task):
         rot = rot_y(belief.phi_rad)
         b_true = rot @ truth.bottom_centre(self._peg.length_m)
         b_belief = rot @ belief.in_hand.bottom_centre(self._peg.length_m)
-        aim = np.asarray(belief.hole_est[:2]) - np.asarray(self.hole_xy)
+        aim = self.skills.aim_xy() - np.asarray(self.hole_xy)
         out: Array = aim + (b_true - b_belief)[:2]
         return out
 
     def _peak_force_n(self) -> float:
-        return max(self._cell.peak_pad_force_n, self._peak_fixture_force_n)
+        """The peak assembly force (N): peg–fixture contacts only, never the grip."""
+        return self._peak_fixture_force_n
 
     def _on_tick(self) -> None:
         cell = self._cell
@@ -412,6 +612,18 @@ class PegInHoleTask(Task):
         self._peak_fixture_force_n = max(self._peak_fixture_force_n, self._fixture_force_step_n)
         fixture_now = self._fixture_force_step_n
         self._fixture_force_step_n = 0.0
+        if self.condition.fit == "burr":
+            self._hand_down_m_s = -float(cell.robot.tcp_velocity_world()[2])
+        if self.condition.fit != "clean":
+            self._update_fit()
+        # The hand driven onto the fixture (a peg held too low, a search too far out): a
+        # collision, which a real cell's safety stop ends.
+        for cp in cell.world.client.getContactPoints(
+            bodyA=cell.robot.id, bodyB=self._fixture.body_id
+        ):
+            if float(cp[9]) > 1.0:
+                self._damage = "collision: the hand hit the fixture"
+                break
         force = frame.truth.normal_force_n
         touching = bool(np.any(force > CONTACT_FORCE_N))
         holding = cell.robot.gripper_closing
@@ -485,10 +697,13 @@ class PegInHoleTask(Task):
         info.update(
             peak_force_n=peak,
             peak_fixture_force_n=self._peak_fixture_force_n,
+            peak_grip_force_n=cell.peak_pad_force_n,
             insertion_depth_m=depth,
             object=self._peg.spec.name,
             shape=self._peg.shape,
             vision_clear=self.condition.vision_clear,
+            grasp=self.condition.grasp,
+            fit=self.condition.fit,
             tilt_deg=math.degrees(truth.tilt_rad),
             options_run=self.episode.options_run,
             control_ticks=round(self.metrics.time_s / cell.dt_s),
@@ -517,6 +732,18 @@ class PegInHoleTask(Task):
         held = frame is not None and bool((frame.truth.normal_force_n > CONTACT_FORCE_N).all())
         if held and self._depth_m() >= self.config.success_depth_m:
             self._finish(None)
+
+
+@dataclass
+class _BurrState:
+    """The burr ring's state in an episode (ground truth, the task's)."""
+
+    hits: int = 0
+    """Times the peg was driven into the band above the galling speed."""
+    fast: bool = False
+    entered: bool = False
+    shaved: bool = False
+    """The peg's end got through the band: the burr is cut away."""
 
 
 @dataclass(frozen=True)
