@@ -63,7 +63,9 @@ def test_the_kinds_and_surfaces_are_drawn_with_their_documented_chances() -> Non
     assert not any(h.frosted for h in glass)  # a water-filled globe is never chilled
     assert abs(sum(h.frosted for h in steel) / len(steel) - 0.7) < 0.04
     assert all(0.036 <= h.mass_kg <= 0.041 and 6.5 <= h.damage_force_n <= 8.5 for h in glass)
-    assert all(0.255 <= h.mass_kg <= 0.27 and h.damage_force_n >= 400 for h in steel)
+    # the ballast sphere: heavy (a fixed 9 N cannot hold it melted) and dented by the firm grip
+    assert all(0.16 <= h.mass_kg <= 0.17 and 30.0 <= h.damage_force_n <= 34.0 for h in steel)
+    assert all(h.hold_force_n > 9.0 for h in steel if h.frosted)
     for h in draws:
         if h.frosted:
             assert h.temperature_c < 0 and 0.06 <= h.friction <= 0.075
@@ -100,9 +102,9 @@ def test_the_temperature_tells_the_kinds_apart_and_pressure_does_not(
         assert drop is not None
         force = np.mean([_feature(task, obs, f"pad{i}.force_n") for i in (0, 1)])
         felt[f"{kind}{'-frost' if frosted else ''}"] = (drop, float(force))
-        # the scripted rule reads the drop: steel firm, glass light
+        # the scripted rule reads the drop: steel medium, glass light (both with the loop)
         choice = scripted_choice(task, obs)
-        assert choice == ("grasp_light_adaptive" if kind == "glass" else "grasp_firm_adaptive")
+        assert choice == ("grasp_light_adaptive" if kind == "glass" else "grasp_medium_adaptive")
     assert felt["glass"][0] < 9.2 < felt["steel"][0] < 16.0 < 28.5 < felt["steel-frost"][0]
     # the same 3 N touch: the pressure arrays' reading does not say which kind it is
     assert abs(felt["glass"][1] - felt["steel"][1]) < 0.3
@@ -125,6 +127,10 @@ def test_the_wrong_grasp_costs(task: SlipperyVibrationTask) -> None:
     task.reset(_seed_of(task, "steel", False))
     assert task.run_option(task.option_index("grasp_light_fixed")).event == "slip"
     assert not task.done() and task.phase == "pick"
+    # the firm grip dents a ballast sphere's thin wall
+    task.reset(_seed_of(task, "steel", False))
+    task.run_option(task.option_index("grasp_firm_adaptive"))
+    assert task.done() and "crushed" in str(task.episode_info()["reason"])
     # a glass globe breaks under the firm grip and is placed with the light one
     seed = _seed_of(task, "glass", False)
     task.reset(seed)
@@ -141,18 +147,58 @@ def test_the_melt_reaches_the_physics_under_a_grip(task: SlipperyVibrationTask) 
     mu = []
     task.cell.listeners.append(lambda: mu.append(task.privileged()["friction_now"]))
     try:
-        _play(task, "grasp_firm_fixed")
+        _play(task, "grasp_medium_adaptive")
     finally:
         task.cell.listeners.pop()
     assert max(mu) >= 0.55 and mu[-1] < 0.1  # the pads met dry frost and melted it
 
 
+def test_the_slip_loop_holds_a_melting_ball_that_a_fixed_grip_drops() -> None:
+    """The medium adaptive grasp of a frosted ballast sphere, with the slip loop on and off (the
+    ``--no-adaptive`` ablation): the same option, the same episode. With the loop the pads feel
+    the slip as the frost melts (δ > τ), the grip rises from 9 N towards the 24 N cap and the
+    ball is placed; without it the grip stays at 9 N and the ball is dropped."""
+    runs: dict[bool, tuple[list[tuple[float, float]], dict[str, object]]] = {}
+    for loop in (True, False):
+        t = SlipperyVibrationTask(TaskSettings(disturbance="none", slip_loop=loop))
+        try:
+            t.reset(_seed_of(t, "steel", True))
+            log: list[tuple[float, float]] = []
+
+            def record(t: SlipperyVibrationTask = t, log: list[tuple[float, float]] = log) -> None:
+                frame = t.cell.frame
+                slip = float(frame.slip) if frame is not None else 0.0
+                log.append((slip, t.cell.robot.commanded_grip_force_n))
+
+            t.cell.listeners.append(record)
+            _, info = _play(t, "grasp_medium_adaptive")
+            runs[loop] = (log, info)
+        finally:
+            t.close()
+    log_on, info_on = runs[True]
+    log_off, info_off = runs[False]
+    assert info_on["success"], info_on["reason"]
+    assert not info_off["success"] and "dropped" in str(info_off["reason"])
+    tau = 0.2  # eq. 7's threshold (SlipLoopConfig)
+    held_on = [f for _, f in log_on if f < 100.0]  # the gripper's open command reads high
+    held_off = [f for _, f in log_off if f < 100.0]
+    assert any(slip > tau for slip, _ in log_on)  # the pads felt the melt
+    assert max(held_on) > 12.0 >= 9.0 == pytest.approx(min(held_on), abs=0.2)
+    assert max(held_off) == pytest.approx(9.0, abs=0.2)  # no loop: the grip never rose
+    assert float(info_on["peak_force_n"]) < 30.0  # the cap kept it below the dent force
+
+
 def test_a_set_down_ball_is_not_a_drop(task: SlipperyVibrationTask) -> None:
     task.reset(_seed_of(task, "steel", False))
-    assert task.run_option(task.option_index("grasp_firm_fixed")).event == "lifted"
+    assert task.run_option(task.option_index("grasp_medium_adaptive")).event == "lifted"
     assert task.run_option(task.option_index("set_down")).event == "released"
     assert not task.done() and task.phase == "pick" and not task.dropped
-    assert task.run_option(task.option_index("grasp_firm_fixed")).event == "lifted"
+    # the ball hops in the dish after the set-down: a grasp that closes beside it may miss
+    # (``failed``, the fingers open again), and the next one picks it up
+    events = [task.run_option(task.option_index("grasp_medium_adaptive")).event]
+    while events[-1] == "failed" and len(events) < 3:
+        events.append(task.run_option(task.option_index("grasp_medium_adaptive")).event)
+    assert events[-1] == "lifted", events
     assert not task.done()
 
 

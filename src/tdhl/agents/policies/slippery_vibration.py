@@ -1,10 +1,11 @@
 """SlipperyVibration choices of the oracle (privileged) and the scripted controller (touch).
 
 The decision (docs/design.md §5.3, :mod:`tdhl.tasks.slippery_vibration`): a glass globe must be
-grasped light with the slip loop (firmer grips break it; a fixed light grip slips once the pads
-have melted a frosted one's frost), a steel ball firmly (a light grip drops it once the frost has
-melted, or slips at the lift when it is wet). What tells them apart is the pads' temperature
-drop on touch: glass and stainless differ fivefold in effusivity.
+grasped light (firmer grips break it), a steel ballast sphere at the medium level with the slip
+loop (the firm grip dents it; a light grip or a fixed 9 N drops it once the pads have melted a
+frosted one's frost, or lets a wet one slip at the lift; the loop raises the 9 N towards its
+24 N cap as far as the felt slip asks). What tells them apart is the pads' temperature drop on
+touch: glass and stainless differ fivefold in effusivity.
 """
 
 from __future__ import annotations
@@ -16,12 +17,14 @@ from tdhl.tasks.base import Task
 
 FRAGILE_GRASP = "grasp_light_adaptive"
 """A glass globe: start at the gripper's floor, let the slip loop follow the melt (cap 5.5 N)."""
-STRONG_GRASP = "grasp_firm_adaptive"
-"""A steel ball: 12 N, and the slip loop up to 22 N as the pads melt its frost."""
+STRONG_GRASP = "grasp_medium_adaptive"
+"""A steel ballast sphere: 9 N, and the slip loop up to 24 N as the pads melt its frost (the
+firm grip's 35 N would dent its 0.3–0.4 mm wall)."""
 
 
 def oracle_choice(task: Task) -> str:
-    """Knows the ball's kind: the light adaptive grasp for glass, the firm one for steel."""
+    """Knows the ball's kind: the light adaptive grasp for glass, the medium adaptive one for
+    steel."""
     phase = task.phase
     if phase == "held":
         return "hold_adaptive"
@@ -52,8 +55,8 @@ def temperature_drop_k(task: Task, obs: dict[str, Any]) -> float | None:
 
 
 def scripted_choice(task: Task, obs: dict[str, Any]) -> str:
-    """Touch first (probe_press), then grasp by the temperature drop: steel firm, glass light
-    with the slip loop. Without the temperature modality it cannot tell the kinds apart and
+    """Touch first (probe_press), then grasp by the temperature drop: steel medium, glass light,
+    both with the slip loop. Without the temperature modality it cannot tell the kinds apart and
     takes the light adaptive grasp (it breaks nothing; it loses the steel balls).
 
     Stateless over the observation: the option-level env's touch memory holds the features of

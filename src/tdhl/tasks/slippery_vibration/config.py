@@ -10,16 +10,18 @@ or sequence solves it):
 
 * **kind** (:data:`BALL_KINDS`): two look-alike polished spheres of r = 20 mm — a water-filled
   blown-glass globe (p = 0.4; 0.4–0.7 mm wall, 36–41 g, breaks at 6.5–8.5 N of pad force) or a
-  solid chrome-steel ball (p = 0.6; 260–265 g, cannot be crushed by the gripper). Both are far
-  stiffer than the pad's silicone skin (a filled shell is stiffened by its incompressible fill),
-  so the pressure arrays see the same contact, and both are polished alike (the texture channel
-  sees the same surface); what tells them apart is the effusivity the heated pads feel (glass
-  1403, stainless 7493 W·s^0.5/(m²·K)): the temperature modality.
+  steel ballast sphere (p = 0.6; a 0.3–0.4 mm stainless shell filled with steel shot, 165–167 g,
+  its wall dents at 30–34 N). Both are far stiffer than the pad's silicone skin at the forces
+  that hold them (a filled shell is stiffened by its fill), so the pressure arrays see the same
+  contact, and both are polished alike (the texture channel sees the same surface); what tells
+  them apart is the effusivity the heated pads feel (glass 1403, stainless 7493
+  W·s^0.5/(m²·K)): the temperature modality.
 * **surface** (:class:`SurfaceConfig`): at room temperature (21.5–22.5 °C) a ball is wet
   (μ 0.12–0.20). A steel ball comes frosted from a chiller at −2…−1 °C with its kind's
   ``frosted_probability`` (0.7; a water-filled globe never: its fill would freeze): dry frost
-  grips (μ 0.55–0.65), but the heated pads (33 °C) melt it where they press: after 0.5–0.7 s of
-  contact μ falls towards that of wet ice (0.06–0.075), time constant 0.5–0.7 s of contact. The
+  grips (μ 0.55–0.65), but the heated pads (33 °C) melt the thin frost where they press: after
+  0.3–0.5 s of contact μ falls towards that of wet ice (0.06–0.075), time constant 0.3–0.4 s of
+  contact (so it is melted during the 1.5 s hold). The
   interface temperature on steel at −1.5 °C stays above 0 °C (≈ 0.7 °C), so the frost melts.
   The ball's coldness is again what the temperature modality reads: a frosted steel ball drops
   the pad by ~32 K, a room-temperature one by ~10.3 K, a glass globe by ~8 K.
@@ -39,6 +41,8 @@ from tdhl.tasks.base import TaskError
 
 GRAVITY_M_S2 = 9.81
 WATER_DENSITY_KG_M3 = 1000.0
+STEEL_SHOT_DENSITY_KG_M3 = 4800.0
+"""Bulk density of packed steel shot (kg/m³): steel's 7 850 at a random packing of ~61 %."""
 
 
 def _check_range(owner: str, name: str, value: tuple[float, float], lo: float = 0.0) -> None:
@@ -107,18 +111,23 @@ BALL_KINDS: tuple[BallKind, ...] = (
         name="steel",
         probability=0.6,
         material="stainless",
-        wall_m=(0.02, 0.02),
-        shell_density_kg_m3=(7800.0, 7850.0),
-        fill_density_kg_m3=0.0,
-        damage_force_n=(400.0, 400.0),
+        wall_m=(0.0003, 0.0004),
+        shell_density_kg_m3=(7900.0, 8000.0),
+        fill_density_kg_m3=STEEL_SHOT_DENSITY_KG_M3,
+        damage_force_n=(30.0, 34.0),
         frosted_probability=0.7,
     ),
 )
 """The shipped kinds. A water-filled glass globe (36–41 g) breaks at 6.5–8.5 N: above the
 closing peak of a 3 N grip (≈ 3.2 N on the shaking ball) and the light grip's slip-loop cap
 (5.5 N), below the medium grip (9 N). It is never frosted (its fill would freeze and burst it).
-A thick-walled stainless ball (120–150 g) cannot be crushed by the gripper's grips (≤ 22 N ≪
-400 N) but needs them: wet, 3.8–8 N to be lifted at 3 m/s²; frosted and melted, 9–20 N."""
+The heavy kind is a ballast sphere: a deep-drawn 0.3–0.4 mm stainless shell filled with steel
+shot (165–167 g). Its thin wall dents under the pads at 30–34 N (a point-loaded shell yields at
+a force of the order of σ_y·t², 200 MPa × (0.35 mm)² ≈ 25 N; the loose shot does not back it),
+so the firm grip (35 N) damages it, while the medium grip's slip-loop cap (24 N) stays 20 %
+below its lowest dent force. It needs the medium level: wet (μ 0.12–0.20) 4.9–8.2 N to be
+lifted at 1.2 g; frosted, under 2 N while the frost grips, and 10.8–13.7 N still (12–15 N at the
+carry's 1.1 g) once the pads have melted it to μ 0.06–0.075 — more than a fixed 9 N."""
 
 
 @dataclass(frozen=True)
@@ -136,9 +145,9 @@ class SurfaceConfig:
     """μ of dry frost against the pad (before the pads melt it)."""
     melt_friction: tuple[float, float] = (0.06, 0.075)
     """μ of the melted frost (wet ice under the pads)."""
-    melt_delay_s: tuple[float, float] = (0.5, 0.7)
+    melt_delay_s: tuple[float, float] = (0.3, 0.5)
     """Pad contact time before the frost under the pads reaches 0 °C and starts to melt (s)."""
-    melt_tau_s: tuple[float, float] = (0.5, 0.7)
+    melt_tau_s: tuple[float, float] = (0.3, 0.4)
     """Time constant of the melt once it has started, in seconds of pad contact."""
 
     def __post_init__(self) -> None:

@@ -32,12 +32,15 @@ from tdhl.tasks.slippery_vibration.config import SlipperyVibrationConfig
 
 GRIP_LEVELS_N: dict[str, tuple[float, float]] = {
     "light": (3.0, 5.5),
-    "medium": (9.0, 12.0),
+    "medium": (9.0, 24.0),
     "firm": (35.0, 45.0),
 }
 """Grip level → (start force, slip-loop cap) in N. ``fixed`` grasps keep the start force;
 ``adaptive`` ones run the eq.-7 slip loop up to the cap. 3 N is the gripper's floor; the light
-cap stays below a glass globe's lowest damage force (6.5 N) with an 18 % margin."""
+cap stays below a glass globe's lowest damage force (6.5 N) with an 18 % margin; the medium cap
+(24 N) lies between what a melted frosted ballast sphere needs in the carry (≤ 15 N) and its
+lowest dent force (30 N), so only the medium grip with the slip loop holds it; the firm start
+(35 N) dents it and breaks a globe."""
 
 PROBE_FORCE_N = 3.0
 """Probe squeeze (N): the gripper's floor, below every variant's damage force."""
@@ -94,10 +97,12 @@ class SlipperyVibrationSkills:
     """Carry speed of ``place_careful`` (m/s)."""
     CAREFUL_ACCEL_M_S2 = 1.0
     PROBE_M_S = 0.02
-    GRASP_ABOVE_EQUATOR_M = 0.004
+    GRASP_ABOVE_EQUATOR_M = 0.001
     """Pad centres this far above the resting ball's equator: flat pads touch a sphere at its
-    equator anywhere on their 20 mm face, and the higher pads clear the dish and the plate's
-    upward stroke."""
+    equator anywhere on their 20 mm face; 1 mm up leaves 9 mm of pad below the contact (the
+    slide a slipping ball makes before it leaves the pads: at 4 mm the loop had too little
+    room to catch a melting one) and mostly clears the dish and the plate's upward stroke (at
+    0 mm the pads hit the plate in some grasps)."""
     PLACE_DROP_M = 0.004
     """Height of the ball's bottom above the cup floor at release (m)."""
     SLIP_EVENT_TICKS = 10
@@ -106,10 +111,15 @@ class SlipperyVibrationSkills:
     """Ticks without sensed contact on a pad after which a lifting grasp has lost the ball."""
     TOUCH_N = 0.3
     """Summed pressure per array above which a pad senses contact (N, the sensor's reading)."""
-    RESERVE_AFTER_N = 0.5
-    """An adaptive hold whose loop raised the grip by more than this (N) ends with a reserve."""
-    RESERVE_FACTOR = 1.2
-    """That reserve: the grip the loop found, times this (up to the level's cap)."""
+    RESERVE_AFTER_N = 0.2
+    """Once the slip loop has raised the grip by more than this (N) over the force last set,
+    an adaptive hold or carry restores a safety margin (:meth:`_keep_margin`)."""
+    RESERVE_FACTOR = 1.25
+    """That margin: the grip the loop found, times this (up to the level's cap)."""
+    MARGIN_SLIP_TICKS = 2
+    """Ticks in a row of δ > τ after which the margin reflex steps the grip up."""
+    MARGIN_REFRACTORY_TICKS = 5
+    """Ticks after a step before the next (the grip takes a few ticks to settle)."""
     LIFT_ACCEL_M_S2 = 2.0
     """Acceleration of the lift after its first centimetre (m/s²): 1.2 g of grip."""
     CLOSE_M_S = 0.15
@@ -138,6 +148,10 @@ class SlipperyVibrationSkills:
         self.config = config
         self.plate_top_z_m = plate_top_z_m
         self.look = look
+        self._margin_floor_n = 0.0
+        """The grip force last set by :meth:`hold` or :meth:`_keep_margin` (N)."""
+        self._margin_slip_ticks = 0
+        self._margin_wait_ticks = 0
 
     # -- what the sensors say ------------------------------------------------------------------
     def sensed_contact(self) -> bool:
@@ -172,6 +186,38 @@ class SlipperyVibrationSkills:
             if still >= 5:
                 break
         return robot.opening_m()
+
+    def _keep_margin(self, cap_n: float) -> bool:
+        """The safety margin of an adaptive hold or carry (a human's grip reflex after a felt
+        slip), on top of eq. 7: after :data:`MARGIN_SLIP_TICKS` ticks in a row of δ > τ (the
+        pads feel the ball slide), or once the loop has raised the grip by
+        :data:`RESERVE_AFTER_N` over the force last set, set the grip times
+        :data:`RESERVE_FACTOR` (up to ``cap_n``) as the loop's new floor, then wait
+        :data:`MARGIN_REFRACTORY_TICKS` ticks. Eq. 7 alone rises only ~0.05–0.2 N per tick at
+        the δ of 0.3–0.6 N that an incipient slip shows, while a ball whose frost melts under
+        the pads slides the ~9 mm to the pads' edge in 0.1–0.2 s. It acts only while the slip
+        loop is on (``cell.slip_loop_on``), so without the loop (``--no-adaptive``) it never
+        acts; the cap keeps it below the damage force of the kind the level is for. Returns
+        False (a ``Motions.move`` ``until`` that never stops the move)."""
+        cell = self.cell
+        if not cell.slip_loop_on:
+            return False
+        self._margin_slip_ticks = self._margin_slip_ticks + 1 if self._slipping() else 0
+        if self._margin_wait_ticks > 0:
+            self._margin_wait_ticks -= 1
+            return False
+        force = cell.robot.commanded_grip_force_n
+        if (
+            self._margin_slip_ticks >= self.MARGIN_SLIP_TICKS
+            or force > self._margin_floor_n + self.RESERVE_AFTER_N
+        ):
+            target = min(cap_n, max(force, self._margin_floor_n) * self.RESERVE_FACTOR)
+            if target > force:
+                cell.grip(target, cap_n)
+            self._margin_floor_n = max(target, force)
+            self._margin_wait_ticks = self.MARGIN_REFRACTORY_TICKS
+            self._margin_slip_ticks = 0
+        return False
 
     # -- motions -------------------------------------------------------------------------------
     def _grasp_pose(self) -> tuple[float, Array]:
@@ -314,6 +360,8 @@ class SlipperyVibrationSkills:
         # Re-send the grip: the rigid hold freezes today's force, the adaptive one lets eq. 7
         # raise it up to the level's cap.
         cell.grip(force_now, max(cap, force_now) if adaptive else None)
+        self._margin_floor_n = force_now
+        self._margin_slip_ticks = self._margin_wait_ticks = 0
         remaining = max(self.config.hold_s - b.hold_clock_s, cell.dt_s)
         ticks = math.ceil(remaining / cell.dt_s - 1e-9)
         lost = 0
@@ -321,19 +369,14 @@ class SlipperyVibrationSkills:
         for _ in range(ticks):
             motions.tick()
             b.hold_clock_s += cell.dt_s
+            if adaptive:
+                self._keep_margin(max(cap, force_now))
             slip_ticks = slip_ticks + 1 if self._slipping() else 0
             lost = 0 if self.sensed_contact() else lost + 1
             if lost >= self.LOST_TICKS:
                 return "slip"  # the ball left the pads (the drop check ends the option)
             if slip_ticks >= self.SLIP_EVENT_TICKS:
                 return "slip"
-        if adaptive:
-            # The loop tightens only as far as the ball slips (eq. 7 holds δ near τ): before
-            # the carry's accelerations (up to 1.1 g), keep a reserve on what it found.
-            force = cell.robot.commanded_grip_force_n
-            start = GRIP_LEVELS_N[b.grip_level][0]
-            if force > start + self.RESERVE_AFTER_N:
-                cell.grip(min(cap, force * self.RESERVE_FACTOR), cap)
         self.episode.phase = "carry"
         return "held"
 
@@ -351,11 +394,15 @@ class SlipperyVibrationSkills:
         # One straight, descending carry at pace to 1 cm above the release pose (the loaded
         # descent brakes at CARRY_DOWN_ACCEL_M_S2), the last centimetre slowly.
         short = [tx, ty, place_z + self.NEAR_CONTACT_M / 2]
+        # The carry keeps the adaptive hold's margin (a no-op unless the loop is on).
+        cap = max(GRIP_LEVELS_N[b.grip_level][1], cell.robot.commanded_grip_force_n)
+        self._margin_floor_n = cell.robot.commanded_grip_force_n
         if not motions.move(
             top_down(short, b.yaw_rad),
             speed_m_s,
             accel_m_s2=min(accel_m_s2, self.CARRY_DOWN_ACCEL_M_S2),
             tol_m=4e-3,
+            until=partial(self._keep_margin, cap),
         ):
             raise OptionAbort("failed", "cup not reached")
         motions.move(

@@ -13,29 +13,41 @@ pose):
 
 * the vibration: 5–20 Hz, 1–3 mm, along an axis of random azimuth and elevation;
 * the ball's **kind**, one of two look-alike polished spheres of r = 20 mm: a water-filled
-  blown-glass globe (p = 0.4; 36–41 g, breaks at 6.5–8.5 N of pad force) or a solid chrome-steel
-  ball (p = 0.6; 260–265 g, cannot be crushed). Both are far stiffer than the pad's silicone
-  skin and equally polished, so the pressure arrays and the texture channel feel the same
-  contact; the pads' **temperature** tells them apart (effusivity 1403 vs 7493 W·s^0.5/(m²·K)).
+  blown-glass globe (p = 0.4; 36–41 g, breaks at 6.5–8.5 N of pad force) or a steel ballast
+  sphere (p = 0.6; a 0.3–0.4 mm stainless shell filled with steel shot, 165–167 g, its thin
+  wall dents at 30–34 N). Both are far stiffer than the pad's silicone skin and equally
+  polished, so the pressure arrays and the texture channel feel the same contact; the pads'
+  **temperature** tells them apart (effusivity 1403 vs 7493 W·s^0.5/(m²·K)).
 * its **surface**: a glass globe is always at room temperature and wet (μ 0.12–0.20; it cannot be
-  chilled: its fill would freeze and burst it). A steel ball is wet at room temperature (p = 0.3)
-  or comes frosted from a chiller at −2…−1 °C (p = 0.7): dry frost grips (μ 0.55–0.65), but the
-  heated pads melt it where they press — after 0.5–0.7 s of contact μ falls towards that of wet
-  ice (0.06–0.075) with a time constant of 0.5–0.7 s of contact (:meth:`HiddenBall.friction_after`;
-  the physics μ follows it every tick). The pads' temperature drop tells a frosted ball too
-  (~32 K against ~10 K for a room-temperature steel ball, ~8 K for a glass globe).
+  chilled: its fill would freeze and burst it). A steel sphere is wet at room temperature
+  (p = 0.3) or comes frosted from a chiller at −2…−1 °C (p = 0.7): dry frost grips (μ 0.55–0.65),
+  but the heated pads melt the thin frost where they press — after 0.3–0.5 s of contact μ falls
+  towards that of wet ice (0.06–0.075) with a time constant of 0.3–0.4 s of contact
+  (:meth:`HiddenBall.friction_after`; the physics μ follows it every tick), i.e. during the
+  hold. The pads' temperature drop tells a frosted ball too (~32 K against ~10 K for a
+  room-temperature steel sphere, ~8 K for a glass globe).
 * the gusts (``disturbance`` default: 0–5 m/s; stress: 7–10 m/s) that act on the ball while it
   is held (from each lift until the gripper opens).
 
-What each choice costs (the grips of :data:`~tdhl.tasks.slippery_vibration.GRIP_LEVELS_N`):
-a glass globe needs the light grip (3 N; with the slip loop up to 5.5 N) — the medium (9 N) and
-firm (35 N) grips break it. A steel ball needs the firm grip: wet, a light or medium grip slips
-at the lift (it falls back into the dish and can be grasped again); frosted, the light grip lifts
-it (the frost still grips) and, once the pads have melted the frost, loses it at height — a drop
-that ends the episode — and the medium grip does the same. So no single grasp option serves
-both kinds, and a fixed sequence "light, then firm" loses every frosted steel ball (dropped at
-height, not retried). The oracle knows the kind; the scripted rule touches first
-(``probe_press``) and reads the temperature drop.
+What each choice costs (the grips of :data:`~tdhl.tasks.slippery_vibration.GRIP_LEVELS_N`,
+start force / slip-loop cap: light 3/5.5 N, medium 9/24 N, firm 35/45 N): a glass globe needs
+the light grip — the medium and firm grips break it. A steel sphere needs the **medium grip with
+the slip loop**: the firm grip (35 N) dents its wall; the light grip lets a wet one slip at the
+lift (back into the dish) and lifts a frosted one on its frost, then loses it at height once the
+pads have melted it (a drop ends the episode). A melted frosted sphere needs 11–14 N still
+(12–15 N in the carry's 1.1 g), more than a fixed 9 N, less than the 24 N cap and the 30 N dent
+force. No open-loop grip serves it: every fixed force either dents it (≥ 30 N) or drops it once
+melted (≤ 9 N does; so would any fixed level between, the gripper's levels are 3, 9 and 35 N).
+The adaptive grasp starts at 9 N and rises with the felt slip: as the frost melts the pads'
+slip degree δ exceeds τ, eq. 7 (1 kHz) raises the grip and the hold's margin reflex
+(:meth:`~.skills.SlipperyVibrationSkills._keep_margin`) keeps 1.4× what the loop found, so
+the grip follows the need up to the cap. Hence the scripted rule (temperature → kind: light for
+glass, medium adaptive for steel) holds every kind with the loop on, and loses the frosted
+spheres (and some wet ones at the lift) with it off (``--no-adaptive``). No single grasp option
+serves both kinds, and no fixed sequence does: "light, then medium" loses every frosted sphere
+(lifted on its frost, dropped at height, not retried), "medium first" breaks every globe. The
+oracle knows the kind; the scripted rule touches first (``probe_press``) and reads the
+temperature drop; without the temperature modality it cannot tell the kinds apart.
 
 Success (ground truth; agents never see it): the ball was lifted ≥ 10 cm above the platform, held
 (both pads touching) for ≥ ``config.hold_s`` (1.5 s) without interruption, then rests (speed
