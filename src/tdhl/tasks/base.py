@@ -1157,10 +1157,17 @@ class Motions:
                 return True
         return False
 
-    def close(self, force_n: float, cap_n: float | None = None, timeout_s: float = 1.5) -> float:
-        """Close with ``force_n`` until the fingers stall (5 still ticks); returns the opening."""
+    def close(
+        self,
+        force_n: float,
+        cap_n: float | None = None,
+        timeout_s: float = 1.5,
+        speed_m_s: float = 0.08,
+    ) -> float:
+        """Close with ``force_n`` (``cap_n``: the slip loop's cap) at finger speed ``speed_m_s``
+        until the fingers stall (5 still ticks); returns the opening."""
         cell = self.cell
-        cell.grip(force_n, cap_n)
+        cell.grip(force_n, cap_n, speed_m_s=speed_m_s)
         robot = cell.robot
         still = 0
         prev = robot.opening_m()

@@ -172,20 +172,8 @@ class SlipperyVibrationSkills:
 
     def _close(self, motions: Motions, force_n: float, cap_n: float | None = None) -> float:
         """Close with ``force_n`` (``cap_n``: the slip loop's cap) at :data:`CLOSE_M_S` until
-        the fingers stall (5 still ticks); returns the opening (as ``Motions.close``)."""
-        cell = self.cell
-        cell.grip(force_n, cap_n, speed_m_s=self.CLOSE_M_S)
-        robot = cell.robot
-        still = 0
-        prev = robot.opening_m()
-        for _ in range(int(1.5 / cell.dt_s)):
-            motions.tick()
-            now = robot.opening_m()
-            still = still + 1 if abs(now - prev) < 1e-4 else 0
-            prev = now
-            if still >= 5:
-                break
-        return robot.opening_m()
+        the fingers stall; returns the opening."""
+        return motions.close(force_n, cap_n, speed_m_s=self.CLOSE_M_S)
 
     def _keep_margin(self, cap_n: float) -> bool:
         """The safety margin of an adaptive hold or carry (a human's grip reflex after a felt
