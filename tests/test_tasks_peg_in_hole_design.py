@@ -107,6 +107,24 @@ def test_a_regrasp_restores_a_low_grasp(task: PegInHoleTask) -> None:
 
 
 @pytest.mark.slow
+def test_a_regrasped_peg_is_quiet_in_free_air(task: PegInHoleTask) -> None:
+    """After a regrasp the hand hovers over the hole with nothing touching the peg: the touch
+    event must not fire there. (Pads that hit the peg at the gripper's full speed left a
+    chattering grasp whose slip estimate rang at 1–4 N for seconds — a spiral then "touched"
+    5 mm above the fixture; the re-close now meets the peg slowly.)"""
+    task.reset(_seed_with({"grasp": "low"}))
+    assert _run(task, ["regrasp"]) == ["regrasped"]
+    skills = task.skills
+    assert task.privileged()["insertion_depth_m"] < -0.003  # in free air above the fixture
+    start = skills._shift_m()
+    fired = []
+    for _ in range(60):
+        task._cell.tick()
+        fired.append(skills._touched(start))
+    assert not any(fired)
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("fit", ["burr", "chip"])
 def test_the_stall_depth_tells_a_burr_from_a_chip(task: PegInHoleTask, fit: str) -> None:
     """An aligned search stalls on the burr (deep) or the chip (shallow); the observation alone

@@ -484,6 +484,11 @@ class PegSkills(PegMoves):
     REGRASP_CLOSE_M_S = 0.15
     """Finger speed of the re-close (m/s): the gripper's fastest; the fingers meet the peg
     together (gear-coupled), so it is not pushed over."""
+    REGRASP_NEAR_M = 0.004
+    """Opening beyond the peg's width at which the re-close slows to :attr:`REGRASP_MEET_M_S`
+    (m)."""
+    REGRASP_MEET_M_S = 0.05
+    """Finger speed as the pads meet the peg in a re-close (m/s)."""
     REGRASP_QUIET_TICKS = 8
     """Ticks in a row with the slip estimate below 0.5 N that count as settled after a re-grip."""
     REGRASP_QUIET_MAX_S = 1.5
@@ -507,11 +512,24 @@ class PegSkills(PegMoves):
         )
 
     def _close_fast(self, motions: Motions) -> float:
-        """Close on the standing peg at :attr:`REGRASP_CLOSE_M_S` with the task's grip until the
-        fingers stall (5 still ticks); returns the opening (m)."""
+        """Close on the standing peg: at :attr:`REGRASP_CLOSE_M_S` until the fingers are
+        :attr:`REGRASP_NEAR_M` from the peg's known width, then at :attr:`REGRASP_MEET_M_S`
+        with the task's grip until they stall (5 still ticks); returns the opening (m).
+
+        Why two speeds: pads that hit the peg at the gripper's full speed leave a grasp whose
+        contact keeps chattering — in free air the slip estimate then shows 1–4 N spikes for
+        seconds (measured after the 1 kHz slip loop landed), which the touch event takes for a
+        contact: searches "found" the hole 5 mm above the fixture. Meeting the peg at
+        :attr:`REGRASP_MEET_M_S` leaves a quiet grasp like the episode's initial one."""
         cell = self.cell
-        cell.grip(self.config.grip_force_n, speed_m_s=self.REGRASP_CLOSE_M_S)
         robot = cell.robot
+        cell.grip(self.config.grip_force_n, speed_m_s=self.REGRASP_CLOSE_M_S)
+        near_m = self.peg.width_m + self.REGRASP_NEAR_M
+        for _ in range(int(1.0 / cell.dt_s)):
+            if robot.opening_m() <= near_m:
+                break
+            motions.tick()
+        cell.grip(self.config.grip_force_n, speed_m_s=self.REGRASP_MEET_M_S)
         still = 0
         prev = robot.opening_m()
         for _ in range(int(1.5 / cell.dt_s)):
