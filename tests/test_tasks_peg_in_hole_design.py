@@ -13,7 +13,7 @@ import pytest
 import tdhl.envs  # noqa: F401  (registers the tdhl/* ids)
 from tdhl.agents.policies.peg_in_hole import STALL_DEEP_MM, stall_depth_mm
 from tdhl.envs.core import FlatEnv
-from tdhl.tasks.base import SeedStreams, TaskSettings
+from tdhl.tasks.base import SeedStreams, TaskCell, TaskSettings
 from tdhl.tasks.peg_in_hole import PegInHoleConfig, PegInHoleTask
 from tdhl.tasks.peg_in_hole.task import draw_fit
 
@@ -281,7 +281,7 @@ def test_letting_go_above_the_hole_is_a_drop() -> None:
             tip = np.asarray(task.privileged()["tip_error_xy_m"], dtype=float)
             if float(np.hypot(*tip)) < 2e-4:
                 break
-            v = np.clip(-tip / 0.0025, -1, 1)
+            v = np.clip(-tip / (TaskCell.FLAT_SPEED_M_S * 0.01), -1, 1)  # one tick's step
             _flat([float(v[0]), float(v[1]), 0.0, 0.0, 0.1], 1, env)
         assert float(np.hypot(*task.privileged()["tip_error_xy_m"])) < float(np.hypot(*err)) + 1e-3
         info = _flat([0.0, 0.0, 0.0, 0.0, -1.0], 60, env)

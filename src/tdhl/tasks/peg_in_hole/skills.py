@@ -529,17 +529,7 @@ class PegSkills(PegMoves):
             if robot.opening_m() <= near_m:
                 break
             motions.tick()
-        cell.grip(self.config.grip_force_n, speed_m_s=self.REGRASP_MEET_M_S)
-        still = 0
-        prev = robot.opening_m()
-        for _ in range(int(1.5 / cell.dt_s)):
-            motions.tick()
-            now = robot.opening_m()
-            still = still + 1 if abs(now - prev) < 1e-4 else 0
-            prev = now
-            if still >= 5:
-                break
-        return robot.opening_m()
+        return motions.close(self.config.grip_force_n, speed_m_s=self.REGRASP_MEET_M_S)
 
     def top_unseen(self) -> bool:
         """Whether the pads are loaded up to their upper rim, so the peg's top is above them and
