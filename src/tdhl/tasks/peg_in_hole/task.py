@@ -404,24 +404,8 @@ class PegInHoleTask(Task):
             cell.controller.step()
 
     def _place_chip(self, side: tuple[float, float] | None, depth_m: float, peg: _PegKind) -> None:
-        """Lodge the chip against the bore's wall on ``side`` with its upper face ``depth_m``
-        below the fixture top, reaching :attr:`PegInHoleConfig.chip_protrusion_m` into the bore
-        (None: park it)."""
-        c = self._cell.world.client
-        if side is None:
-            c.resetBasePositionAndOrientation(
-                self._chip_id, (*CHIP_PARK_XY_M, TABLE_TOP_Z_M + 0.001), (0, 0, 0, 1)
-            )
-            return
-        hx, _, hz = self._chip_half_m
-        wall_m = peg.width_m / 2 + self.config.clearance_m
-        # The block's long side along the wall; its inner face the protrusion inside the wall.
-        centre_r = wall_m - self.config.chip_protrusion_m + hx
-        xy = np.asarray(self.hole_xy) + centre_r * np.asarray(side)
-        yaw = 0.0 if side[1] == 0.0 else math.pi / 2
-        z = self.hole_top_z - depth_m - hz
-        quat = c.getQuaternionFromEuler((0.0, 0.0, yaw))
-        c.resetBasePositionAndOrientation(self._chip_id, (float(xy[0]), float(xy[1]), z), quat)
+        """Lodge the chip on ``side`` of the bore, ``depth_m`` down (None: park it)."""
+        place_chip(self, side, depth_m, peg)
 
     def _damage_force_n(self) -> float:
         """The grip force that damages the peg (N): its material's (the drawn one with
@@ -787,3 +771,26 @@ def _peg_geometry(spec: ObjectSpec) -> tuple[str, float, float]:
             "needed for a 20 mm insertion below the pads"
         )
     return shape, width, length
+
+
+def place_chip(
+    task: PegInHoleTask, side: tuple[float, float] | None, depth_m: float, peg: _PegKind
+) -> None:
+    """Lodge ``task``'s chip against the bore's wall on ``side`` with its upper face ``depth_m``
+    below the fixture top, reaching :attr:`PegInHoleConfig.chip_protrusion_m` into the bore
+    (None: park it)."""
+    c = task.cell.world.client
+    if side is None:
+        c.resetBasePositionAndOrientation(
+            task._chip_id, (*CHIP_PARK_XY_M, TABLE_TOP_Z_M + 0.001), (0, 0, 0, 1)
+        )
+        return
+    hx, _, hz = task._chip_half_m
+    wall_m = peg.width_m / 2 + task.config.clearance_m
+    # The block's long side along the wall; its inner face the protrusion inside the wall.
+    centre_r = wall_m - task.config.chip_protrusion_m + hx
+    xy = np.asarray(task.hole_xy) + centre_r * np.asarray(side)
+    yaw = 0.0 if side[1] == 0.0 else math.pi / 2
+    z = task.hole_top_z - depth_m - hz
+    quat = c.getQuaternionFromEuler((0.0, 0.0, yaw))
+    c.resetBasePositionAndOrientation(task._chip_id, (float(xy[0]), float(xy[1]), z), quat)
