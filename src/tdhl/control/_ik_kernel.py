@@ -15,6 +15,25 @@ from numba import njit
 
 
 @njit(cache=True)
+def _tcp_and_jacobian(t: Any, ps: Any, zs: Any, tcp_offset: float, tcp: Any, jac: Any) -> None:
+    """The TCP pose (flange ``t`` moved ``tcp_offset`` along its z) into ``tcp`` and the
+    geometric Jacobian from the joint origins ``ps`` and axes ``zs`` into ``jac``."""
+    for r in range(4):
+        for c in range(4):
+            tcp[r, c] = t[r, c]
+    for r in range(3):
+        tcp[r, 3] = t[r, 3] + t[r, 2] * tcp_offset
+    for i in range(6):
+        dx = tcp[0, 3] - ps[i, 0]
+        dy = tcp[1, 3] - ps[i, 1]
+        dz = tcp[2, 3] - ps[i, 2]
+        jac[0, i] = zs[i, 1] * dz - zs[i, 2] * dy
+        jac[1, i] = zs[i, 2] * dx - zs[i, 0] * dz
+        jac[2, i] = zs[i, 0] * dy - zs[i, 1] * dx
+        jac[3, i], jac[4, i], jac[5, i] = zs[i, 0], zs[i, 1], zs[i, 2]
+
+
+@njit(cache=True)
 def jacobian_tcp_nb(
     q: Any, d: Any, a: Any, ca: Any, sa: Any, tcp_offset: float, jac: Any, tcp: Any
 ) -> None:
@@ -32,19 +51,7 @@ def jacobian_tcp_nb(
         step[2, 0], step[2, 1], step[2, 2], step[2, 3] = 0.0, sa[i], ca[i], d[i]
         step[3, 0], step[3, 1], step[3, 2], step[3, 3] = 0.0, 0.0, 0.0, 1.0
         t = t @ step
-    for r in range(4):
-        for c in range(4):
-            tcp[r, c] = t[r, c]
-    for r in range(3):
-        tcp[r, 3] = t[r, 3] + t[r, 2] * tcp_offset
-    for i in range(6):
-        dx = tcp[0, 3] - ps[i, 0]
-        dy = tcp[1, 3] - ps[i, 1]
-        dz = tcp[2, 3] - ps[i, 2]
-        jac[0, i] = zs[i, 1] * dz - zs[i, 2] * dy
-        jac[1, i] = zs[i, 2] * dx - zs[i, 0] * dz
-        jac[2, i] = zs[i, 0] * dy - zs[i, 1] * dx
-        jac[3, i], jac[4, i], jac[5, i] = zs[i, 0], zs[i, 1], zs[i, 2]
+    _tcp_and_jacobian(t, ps, zs, tcp_offset, tcp, jac)
 
 
 @njit(cache=True)
@@ -216,19 +223,7 @@ def _fk_jac_loops(
         for r in range(3):
             for c in range(4):
                 t[r, c] = nt[r, c]
-    for r in range(4):
-        for c in range(4):
-            tcp[r, c] = t[r, c]
-    for r in range(3):
-        tcp[r, 3] = t[r, 3] + t[r, 2] * tcp_offset
-    for i in range(6):
-        dx = tcp[0, 3] - ps[i, 0]
-        dy = tcp[1, 3] - ps[i, 1]
-        dz = tcp[2, 3] - ps[i, 2]
-        jac[0, i] = zs[i, 1] * dz - zs[i, 2] * dy
-        jac[1, i] = zs[i, 2] * dx - zs[i, 0] * dz
-        jac[2, i] = zs[i, 0] * dy - zs[i, 1] * dx
-        jac[3, i], jac[4, i], jac[5, i] = zs[i, 0], zs[i, 1], zs[i, 2]
+    _tcp_and_jacobian(t, ps, zs, tcp_offset, tcp, jac)
 
 
 @njit(cache=True)

@@ -159,6 +159,14 @@ class CartesianController:
         return float(np.linalg.norm(self.robot.tcp_pose_world()[:3, 3] - self._target_world[:3, 3]))
 
     # -- the control tick ----------------------------------------------------------------------
+    def _advance_target(self) -> tuple[Array, Array]:
+        """This tick's target pose and twist (world): the segment advanced by one tick, or the
+        servo target."""
+        if self._segment is None:
+            return self._target_world, self._servo_twist
+        self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
+        return self._segment.sample(self._t_seg)
+
     def tick(self) -> None:
         """Compute and send one control tick's commands (does not step physics)."""
         if self.config.residual:
@@ -166,11 +174,7 @@ class CartesianController:
             return
         robot = self.robot
         q, qd, _ = robot.joint_state(copy=False)
-        if self._segment is None:
-            pose_w, twist_w = self._target_world, self._servo_twist
-        else:
-            self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
-            pose_w, twist_w = self._segment.sample(self._t_seg)
+        pose_w, twist_w = self._advance_target()
         # Base-frame target, IK (eq. 4), J⁺ẋ, the position and PI terms (eq. 1) and the
         # feed-forward's accelerations: one compiled call (tdhl.control._ik_kernel).
         stats = self._stats
@@ -222,11 +226,7 @@ class CartesianController:
         """:meth:`tick` step by step in numpy (the path with the learnable residual Φ*)."""
         robot = self.robot
         q, qd, _ = robot.joint_state(copy=False)
-        if self._segment is None:
-            pose_w, twist_w = self._target_world, self._servo_twist
-        else:
-            self._t_seg = min(self._t_seg + self.dt_s, self._segment.duration_s)
-            pose_w, twist_w = self._segment.sample(self._t_seg)
+        pose_w, twist_w = self._advance_target()
         pose_b = robot.world_to_base(pose_w)
         rot = robot.base_pose_inv[:3, :3]
         twist_b = np.concatenate([rot @ twist_w[:3], rot @ twist_w[3:]])
