@@ -52,7 +52,8 @@ class WorldConfig:
     solver_residual_threshold: float = 1e-4
     """The solver stops iterating once its least-squares residual falls below this (PyBullet's
     ``solverResidualThreshold``; 0 runs every iteration). 1e-4 (issue 16): physics 1.25-1.6x
-    faster on the flat-env drive, with the fidelity checks of tests/test_sim_world_fidelity.py holding."""
+    faster on the flat-env drive, with the fidelity checks of
+    tests/test_sim_world_fidelity.py holding."""
     gui: bool = False
     """Open PyBullet's GUI (needs a display; falls back to DIRECT with a warning otherwise)."""
 
