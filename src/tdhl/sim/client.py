@@ -164,13 +164,20 @@ class PhysicsClient:
                 "step one physics step per call (World hooks without chunk_limit) to use it"
             )
 
-    def setJointMotorControl2(self, *args: Any, **kwargs: Any) -> Any:
-        k = self.substeps
-        if k == 1:
-            return self._raw_motor(*args, **kwargs)
+    def _motor_limit_needs_scaling(self, args: tuple[Any, ...], kwargs: dict[str, Any]) -> bool:
+        """Whether a motor command's force limit must be divided by the sub-steps: a sub-stepped
+        call with a velocity or position servo (a torque command is not a limit)."""
+        if self.substeps == 1:
+            return False
         mode = args[2] if len(args) > 2 else kwargs["controlMode"]
-        if mode != pybullet.TORQUE_CONTROL:
-            self._check_mode(mode)
+        if mode == pybullet.TORQUE_CONTROL:
+            return False
+        self._check_mode(mode)
+        return True
+
+    def setJointMotorControl2(self, *args: Any, **kwargs: Any) -> Any:
+        if self._motor_limit_needs_scaling(args, kwargs):
+            k = self.substeps
             if len(args) > 5:
                 args = (*args[:5], args[5] / k, *args[6:])
             else:
@@ -178,12 +185,8 @@ class PhysicsClient:
         return self._raw_motor(*args, **kwargs)
 
     def setJointMotorControlArray(self, *args: Any, **kwargs: Any) -> Any:
-        k = self.substeps
-        if k == 1:
-            return self._raw_motors(*args, **kwargs)
-        mode = args[2] if len(args) > 2 else kwargs["controlMode"]
-        if mode != pybullet.TORQUE_CONTROL:
-            self._check_mode(mode)
+        if self._motor_limit_needs_scaling(args, kwargs):
+            k = self.substeps
             if len(args) > 5:
                 args = (*args[:5], [f / k for f in args[5]], *args[6:])
             elif "forces" in kwargs:

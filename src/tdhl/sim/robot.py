@@ -268,10 +268,7 @@ class Robot:
         qd_list = qd_arr.tolist() if qd_arr.shape == (6,) else []
         if not qd_list or not math.isfinite(sum(qd_list)):
             raise ValueError(f"joint velocity command must be 6 finite values, got {qd_arr!r}")
-        qd_list = [
-            -lim if v < -lim else (lim if v > lim else v)
-            for v, lim in zip(qd_list, self._speed_list, strict=True)
-        ]
+        qd_list = _clip_symmetric(qd_list, self._speed_list)
         if ff_torque is None:
             ff_list = [0.0] * 6
         else:
@@ -279,10 +276,7 @@ class Robot:
             ff_list = ff_arr.tolist() if ff_arr.shape == (6,) else []
             if not ff_list or not math.isfinite(sum(ff_list)):
                 raise ValueError(f"feed-forward torque must be 6 finite values, got {ff_arr!r}")
-            ff_list = [
-                -lim if v < -lim else (lim if v > lim else v)
-                for v, lim in zip(ff_list, self._ff_limit_list, strict=True)
-            ]
+            ff_list = _clip_symmetric(ff_list, self._ff_limit_list)
         self._ff_torque = np.array(ff_list)
         self._ff_list = ff_list
         self._ff_version += 1
@@ -392,3 +386,10 @@ class Robot:
         """Sum of contact normal forces on a pad (N), from PyBullet."""
         contacts: list[Any] = self.pad_contacts(pad, other_body)
         return float(sum(float(cp[9]) for cp in contacts))
+
+
+def _clip_symmetric(values: list[float], limits: list[float]) -> list[float]:
+    """Each value clipped to ±its limit, in plain floats (six values per control tick)."""
+    return [
+        -lim if v < -lim else (lim if v > lim else v) for v, lim in zip(values, limits, strict=True)
+    ]
