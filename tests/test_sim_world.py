@@ -96,21 +96,25 @@ def test_save_restore_reproduces_the_future(robot_world: tuple[World, Robot]) ->
 
 
 def _scripted_ticks(env: Any, name: str, seed: int, ticks: int) -> np.ndarray:
-    """The observations of the first ``ticks`` steps of a scripted episode, stacked."""
+    """The observations of the first ``ticks`` steps of a scripted episode (fewer where the
+    episode ends first), stacked."""
     from tdhl.agents.scripted import ScriptedGraspPlace
 
     policy = ScriptedGraspPlace()
     obs, _ = env.reset(seed=seed, options={"object": name})
     rows = []
     for _ in range(ticks):
-        obs, *_ = env.step(policy.act(obs))
+        obs, _, terminated, truncated, _ = env.step(policy.act(obs))
         rows.append(np.concatenate([obs["proprio"], obs["tactile"], obs["estimate"]]))
+        if terminated or truncated:
+            break
     return np.stack(rows)
 
 
 def test_episode_does_not_depend_on_history() -> None:
     """A seeded episode is the same first or after another episode (a fresh server per
-    reset): its first 4 s — approach, descent, the grasp's contact, the lift — bit for bit."""
+    reset): its first 4 s (or all of it, if shorter) — approach, descent, the grasp's contact,
+    the lift — bit for bit."""
     import gymnasium as gym
 
     import tdhl  # noqa: F401  (registers the env ids)
@@ -122,6 +126,7 @@ def test_episode_does_not_depend_on_history() -> None:
         again = _scripted_ticks(env, "pla_cube_50", 3, 400)
     finally:
         env.close()
+    assert len(first) > 200  # the comparison covers the grasp's contact and the lift
     assert np.array_equal(first, again)
 
 

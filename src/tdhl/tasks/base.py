@@ -514,6 +514,8 @@ class TaskCell:
         self.touch_tactile = self.tactile
         self.t0_s = 0.0
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.stats = TickStats()
         self._force_target_n: float | None = None
         self._flat_pose: Array | None = None
@@ -554,6 +556,8 @@ class TaskCell:
         self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
         self.touch_tactile = self.tactile
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.stats = TickStats()
         self._force_target_n = None
         self._flat_pose = None
@@ -564,6 +568,8 @@ class TaskCell:
         self.suite.read(self.world)
         self.features.reset()
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.slip_response.reset()
         self.t0_s = self.world.time_s
 
@@ -623,6 +629,26 @@ class TaskCell:
 
     TOUCH_N = 0.3
     """Summed pressure per array above which the touch memory is refreshed (N)."""
+
+    SUSTAINED_STEPS = 11
+    """Physics steps a pad load must last to count as sustained: the labelled contact force is
+    sampled at the contact-kinematics rate (100 Hz) and held in between, so 11 steps are two
+    samples in a row (10 ms)."""
+
+    def _track_sustained(self, trace: Array) -> None:
+        """Raise :attr:`peak_sustained_pad_force_n`: the highest pad force held for
+        :data:`SUSTAINED_STEPS` physics steps in a row (the window's minimum, windows running
+        across tick boundaries). A brittle object breaks under a squeeze, not under the
+        impulse of a light ball bouncing off an open pad (measured: a glass ball hopping off
+        the vibrating plate at 0.2 m/s reads 36 N at one contact sample, 4 N one step later,
+        nothing at the next sample)."""
+        w = self.SUSTAINED_STEPS
+        joined = np.concatenate([self._trace_tail, trace], axis=1)
+        if joined.shape[1] >= w:
+            windows = np.lib.stride_tricks.sliding_window_view(joined, w, axis=1)
+            peak = float(windows.min(axis=2).max())
+            self.peak_sustained_pad_force_n = max(self.peak_sustained_pad_force_n, peak)
+        self._trace_tail = joined[:, -(w - 1) :]
 
     # -- flat low-level control -----------------------------------------------------------------
     FLAT_SPEED_M_S = 1.0
@@ -699,6 +725,7 @@ class TaskCell:
         trace = frame.truth.normal_force_trace_n
         if trace.shape[1]:
             self.peak_pad_force_n = max(self.peak_pad_force_n, float(trace.max()))
+            self._track_sustained(trace)
         st = self.stats
         st.ticks += 1
         st.tracking_sum_m += self.controller.last_tracking_error_m

@@ -794,7 +794,7 @@ class PegSkills(PegMoves):
         tcp = cell.robot.tcp_pose_world()[:3, 3]
         target = np.array([tcp[0], tcp[1], table_z + self.peg.length_m - cfg.top_nominal_m])
         belief.phi_rad = 0.0
-        motions.move(hand_pose(target, 0.0), self.REGRASP_REPOSE_M_S, timeout_s=2.0, tol_m=3e-4)
+        motions.move(hand_pose(target, 0.0), self.REGRASP_REPOSE_M_S, timeout_s=2.0, tol_m=1e-3)
         opening = self._close_fast(motions)
         if opening < 0.5 * self.peg.width_m:
             raise OptionAbort("failed", "regrasp closed on nothing")

@@ -51,11 +51,12 @@ temperature drop; without the temperature modality it cannot tell the kinds apar
 
 Success (ground truth; agents never see it): the ball was lifted ≥ 10 cm above the platform, held
 (both pads touching) for ≥ ``config.hold_s`` (1.5 s) without interruption, then rests (speed
-< 2 cm/s) on the floor of the cup inside its walls, released, was never dropped, and the peak pad
-force (the suite's 1 kHz labelled truth, :attr:`TaskCell.peak_pad_force_n`) stayed below the
-ball's damage force — all within the time limit. A slip while lifting (before the ball is 5 cm
-up) drops it back into the dish and can be retried; a crush, a drop from higher up or a ball lost
-off the platform ends the episode.
+< 2 cm/s) on the floor of the cup inside its walls, released, was never dropped, and the peak
+pad force held for 10 ms (two contact samples of the suite's labelled truth,
+:attr:`TaskCell.peak_sustained_pad_force_n`: a squeeze, not the one-step impulse of a ball
+bouncing off an open pad) stayed below the ball's damage force — all within the time limit. A
+slip while lifting (before the ball is 5 cm up) drops it back into the dish and can be retried;
+a crush, a drop from higher up or a ball lost off the platform ends the episode.
 
 Pace (issue 16): free-space moves at 1 m/s and 3 m/s²; the last 1.5 cm to the grasp pose, the
 first centimetre of the lift and the last centimetre of the place at 0.1 m/s; the lift at
@@ -119,10 +120,12 @@ from tdhl.tasks.slippery_vibration.skills import (
 
 # -- the early ends (ground truth; SlipperyVibrationTask.terminations) -------------------------
 def _crushed(task: SlipperyVibrationTask) -> str | None:
-    """The peak pad force (the suite's 1 kHz labelled truth) reached the ball's damage force."""
-    peak, damage = task.cell.peak_pad_force_n, task.condition.damage_force_n
+    """The peak sustained pad force (two contact samples, 10 ms: the suite's labelled truth,
+    :attr:`TaskCell.peak_sustained_pad_force_n`) reached the ball's damage force; a bounce off
+    an open pad is a one-step impulse, not a squeeze."""
+    peak, damage = task.cell.peak_sustained_pad_force_n, task.condition.damage_force_n
     if peak >= damage:
-        return f"crushed: peak pad force {peak:.1f} N >= damage force {damage:.1f} N"
+        return f"crushed: peak sustained pad force {peak:.1f} N >= damage force {damage:.1f} N"
     return None
 
 
