@@ -12,7 +12,7 @@ offset from the estimated centre), and the plate under the object from the estim
 Pace (docs/design.md §5.2, issue 16): free-space moves run at the UR5e's tool limits, 1 m/s and
 3 m/s² (:attr:`GraspSkills.FAST_M_S`, :attr:`GraspSkills.FAST_ACCEL_M_S2`); only the last
 :attr:`GraspSkills.FINE_ZONE_M` before contact, the set-down and the probes' strokes are slow.
-The lift (0.5 m/s, 3 m/s²) and the fast transport carry the object's inertia, so a grip with
+The lift (1 m/s, 3 m/s²) and the fast transport carry the object's inertia, so a grip with
 too little friction force lets it slide out; ``transport_careful`` (0.25 m/s, 0.5 m/s²) is
 gentler and costs time.
 
@@ -412,15 +412,16 @@ GRASP_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "probe_squeeze",
         ("pick",),
-        "touch: descend, squeeze with 3 N for 0.3 s, open, back up (pressure, temperature)",
+        "touch: descend, squeeze with 3 N for 0.3 s and stay closed at 3 N (pressure, "
+        "temperature; open only if nothing was touched)",
         run=functools.partial(GraspSkills.probe, stroke=False),
         r_high=probe_r_high,
     ),
     OptionSpec(
         "probe_stroke",
         ("pick",),
-        "stroke: squeeze with 3 N and draw the pads 1 cm up the object, then open (texture, "
-        "friction, weight)",
+        "stroke: squeeze with 3 N, draw the pads 1 cm up the object and back, stay closed at 3 N "
+        "(texture, friction, weight; open only if nothing was touched)",
         run=functools.partial(GraspSkills.probe, stroke=True),
         r_high=probe_r_high,
     ),
@@ -430,7 +431,7 @@ GRASP_OPTIONS: tuple[OptionSpec, ...] = (
             ("pick",),
             f"{style} grasp ({'near the top' if style == 'pinch' else 'at mid height'}) with "
             f"{GRASP_LEVELS_N[level][0]:g} N, slip loop up to {GRASP_LEVELS_N[level][1]:g} N, "
-            "lift 6 cm",
+            "lift 15 cm",
             run=functools.partial(
                 GraspSkills.grasp,
                 style=style,

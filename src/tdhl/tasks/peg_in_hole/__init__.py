@@ -51,8 +51,8 @@ Hidden variation (per episode, separate seeded streams)
   (:func:`~tdhl.agents.policies.peg_in_hole.stall_depth_mm`; the scripted rule's threshold is
   5 mm). No fixed sequence solves the task: after the first stall it must either push on
   gently (fatal on a chip) or pull out (fatal on a burr), and a sequence that does not start
-  with a regrasp fails every low grasp. Measured (20 trials, see the lead's BENCHMARKS): the
-  fixed ``align_tactile → spiral_search`` 35 %, ``→ insert_gentle`` 50 %.
+  with a regrasp fails every low grasp (the fixed-sequence rows of ``tdhl calibrate --task
+  peg_in_hole`` measure it; tables in BENCHMARKS.md).
 
 Time budget: :attr:`PegInHoleTask.default_timeout_s` = 12 s (an oracle episode takes 3–8 s;
 wrong recovery loops run out of it). Pace: free-space moves at up to 1 m/s with 3 m/s²; the

@@ -850,7 +850,7 @@ def retreat_r_high(skills: PegSkills, event: str) -> float:
 
 
 def regrasp_r_high(skills: PegSkills, event: str) -> float:
-    """A regrasp costs ~5 s but restores the slide budget: a smaller cost than a retreat."""
+    """A regrasp costs ~3 s but restores the slide budget: a smaller cost than a retreat."""
     return -0.05
 
 
@@ -867,7 +867,7 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
         "insert_straight",
         ("free", "aligned", "contact", "jammed"),
         "descend onto the estimated hole at 12 mm/s, stopping on the tactile touch event; push "
-        "to 21 mm depth unless the peg jams (from jammed: push on)",
+        "to 24 mm depth (estimated) unless the peg jams (from jammed: push on)",
         run=PegSkills.insert,
         r_high=insertion_r_high,
     ),
@@ -892,7 +892,7 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
         "insert_gentle",
         ("jammed",),
         "push the stalled peg on at 3 mm/s (a low insertion force) for 6 mm, then at 12 mm/s to "
-        "21 mm depth unless it jams",
+        "24 mm depth (estimated) unless it jams",
         run=PegSkills.insert_gentle,
         r_high=insertion_r_high,
     ),
@@ -907,7 +907,7 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
         "regrasp",
         ("free", "aligned", "contact", "jammed"),
         "pull clear, stand the peg on the table beside the fixture, open, re-close with its top "
-        "at the nominal height on the pads (restores the slide budget; ~5 s)",
+        "at the nominal height on the pads (restores the slide budget; ~3 s)",
         run=PegSkills.regrasp,
         r_high=regrasp_r_high,
     ),

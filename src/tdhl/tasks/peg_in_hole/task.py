@@ -155,7 +155,7 @@ class PegInHoleTask(Task):
     material draw (``material_randomization`` only) from ``materials``, the grasp height and the
     bore's fit (burr, chip) from ``fit``."""
     default_timeout_s: ClassVar[float] = 12.0
-    """The episode's time budget (simulated s): an oracle episode takes 3–8 s (a regrasp ~2 s,
+    """The episode's time budget (simulated s): an oracle episode takes 3–8 s (a regrasp ~3 s,
     shaving through a burr ~1.5 s more); a wrong recovery loop (retreat and retry into a galled
     bore, search on a peg held too low) runs out of it."""
     terminations: ClassVar[tuple[Termination, ...]] = (

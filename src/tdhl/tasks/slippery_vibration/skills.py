@@ -231,7 +231,7 @@ class SlipperyVibrationSkills:
         return yaw, np.array([est.position_m[0], est.position_m[1], z])
 
     def _approach(self, motions: Motions) -> tuple[float, Array]:
-        """Open, come over the ball at pace, look again, descend fast to 2 cm above the grasp
+        """Open, come over the ball at pace, look again, descend fast to 1.5 cm above the grasp
         pose and the rest slowly; from a probe's pose (fingers open beside the ball) only the
         last, slow part."""
         cell = self.cell
@@ -319,7 +319,7 @@ class SlipperyVibrationSkills:
             motions.open(0.2)
             self._retreat_up(motions)
             return "failed"
-        # The first centimetre slowly (the ball leaves the dish), the rest at pace: the
+        # The first 7.5 mm slowly (the ball leaves the dish), the rest at pace: the
         # acceleration (LIFT_ACCEL_M_S2) asks 1.2 g of the grip.
         held = self._lift(
             motions, self.NEAR_CONTACT_M / 2, self.FINE_M_S, self.FINE_ACCEL_M_S2
@@ -379,8 +379,8 @@ class SlipperyVibrationSkills:
         tcp_z = float(cell.robot.tcp_pose_world()[2, 3])
         bottom_to_tcp = tcp_z - (float(est.position_m[2]) - float(est.extents_m[2]) / 2)
         place_z = TABLE_TOP_Z_M + bottom_to_tcp + self.PLACE_DROP_M
-        # One straight, descending carry at pace to 1 cm above the release pose (the loaded
-        # descent brakes at CARRY_DOWN_ACCEL_M_S2), the last centimetre slowly.
+        # One straight, descending carry at pace to 7.5 mm above the release pose (the loaded
+        # descent brakes at CARRY_DOWN_ACCEL_M_S2), the last 7.5 mm slowly.
         short = [tx, ty, place_z + self.NEAR_CONTACT_M / 2]
         # The carry keeps the adaptive hold's margin (a no-op unless the loop is on).
         cap = max(GRIP_LEVELS_N[b.grip_level][1], cell.robot.commanded_grip_force_n)
@@ -496,7 +496,7 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
         "place",
         ("carry",),
         "carry to the cup at 1 m/s (3 m/s²; the loaded descent brakes at 1 m/s²), lower the "
-        "last 2 cm slowly, release, retreat",
+        "last 7.5 mm slowly, release, retreat",
         run=partial(
             SlipperyVibrationSkills.place,
             speed_m_s=SlipperyVibrationSkills.FAST_M_S,

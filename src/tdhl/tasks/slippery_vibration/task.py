@@ -40,7 +40,7 @@ force. No open-loop grip serves it: every fixed force either dents it (≥ 30 N)
 melted (≤ 9 N does; so would any fixed level between, the gripper's levels are 3, 9 and 35 N).
 The adaptive grasp starts at 9 N and rises with the felt slip: as the frost melts the pads'
 slip degree δ exceeds τ, eq. 7 (1 kHz) raises the grip and the hold's margin reflex
-(:meth:`~.skills.SlipperyVibrationSkills._keep_margin`) keeps 1.4× what the loop found, so
+(:meth:`~.skills.SlipperyVibrationSkills._keep_margin`) keeps 1.25× what the loop found, so
 the grip follows the need up to the cap. Hence the scripted rule (temperature → kind: light for
 glass, medium adaptive for steel) holds every kind with the loop on, and loses the frosted
 spheres (and some wet ones at the lift) with it off (``--no-adaptive``). No single grasp option
@@ -59,7 +59,7 @@ slip while lifting (before the ball is 5 cm up) drops it back into the dish and 
 a crush, a drop from higher up or a ball lost off the platform ends the episode.
 
 Pace (issue 16): free-space moves at 1 m/s and 3 m/s²; the last 1.5 cm to the grasp pose, the
-first centimetre of the lift and the last centimetre of the place at 0.1 m/s; the lift at
+first 7.5 mm of the lift and the last 7.5 mm of the place at 0.1 m/s; the lift at
 2 m/s² (1.2 g on the grip), the loaded descent into the cup braking at 1 m/s² (1.1 g).
 
 Physics note: this task's pads have no friction anchors (set in :meth:`__init__`): Bullet keeps an
