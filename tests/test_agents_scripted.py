@@ -30,8 +30,8 @@ FLAT_TIMEOUT_S = 30.0
 
 @pytest.fixture(scope="module")
 def env() -> Iterator[Any]:
-    # The flat env's full-scale TCP speed (0.25 m/s) makes a flat pick take ~8 s: more than
-    # GraspPlace's option-level cycle budget (GraspPlaceTask.default_timeout_s).
+    # The scripted flat pick runs longer than GraspPlace's option-level cycle budget
+    # (GraspPlaceTask.default_timeout_s): its own, longer limit.
     e = gym.make(
         "tdhl/GraspPlaceFlat-v0", disturbance="none", surface="flat", timeout_s=FLAT_TIMEOUT_S
     )

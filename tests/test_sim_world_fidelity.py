@@ -217,8 +217,6 @@ def test_a_firm_grasp_carries_0_3_kg_at_1_m_s_and_3_m_s2_and_the_arm_tracks() ->
     spec = CATALOG.get("alu_cylinder_25x60")
     assert 0.3 <= spec.mass_kg() <= 0.35
     shift, peak, err_max, err_mean = _carry("alu_cylinder_25x60", 20.0)
-    print(f"carry: shift {shift * 1e3:.3f} mm, peak {peak:.3f} m/s, "
-          f"tracking max {err_max * 1e3:.2f} mm mean {err_mean * 1e3:.2f} mm")  # fmt: skip
     assert peak > 0.95  # the move really reaches the tool speed limit
     assert shift < 0.001  # held: under a millimetre of movement in the hand
     assert err_max < 0.003 and err_mean < 0.0015  # the LAEL tracks the fast move

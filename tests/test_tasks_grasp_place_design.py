@@ -206,3 +206,39 @@ def test_a_random_flat_policy_never_places_by_letting_go() -> None:
                     break
     finally:
         env.close()
+
+
+def test_letting_go_above_the_target_is_a_drop() -> None:
+    """The scripted flat grasp-and-place carried to above the target, then opened there (its
+    own ``place`` phase, the object still ~15 cm up) instead of lowered: a drop, not a
+    placement."""
+    from tdhl.agents.scripted import ScriptedGraspPlace
+
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none", surface="flat")
+    try:
+        policy = ScriptedGraspPlace()
+        obs, _ = env.reset(seed=3, options={"object": "pla_cube_50"})
+        info: dict[str, object] = {}
+        opened = False
+        for _ in range(600):
+            action = np.asarray(policy.act(obs), dtype=np.float32)
+            if opened or policy.log.phase == "place":
+                opened = True
+                action = np.array([0.0, 0.0, 0.0, 0.0, -1.0], dtype=np.float32)
+            obs, _, terminated, truncated, info = env.step(action)
+            if terminated or truncated:
+                break
+        assert opened, policy.log.phase  # it did carry the object to above the target
+        assert not info["success"] and "dropped" in str(info["reason"]), info["reason"]
+    finally:
+        env.close()
+
+
+def test_an_object_lost_in_transport_is_a_drop(task: GraspPlaceTask) -> None:
+    """``transport`` ending ``lost`` (the grip let the object go in the carry) ends the episode
+    as a drop, even where the hand opened before the per-tick drop check fired."""
+    task.reset(0, _spec(task, "pla_cube_50"))
+    event, r_high = task._after_option("lost", 0.0)
+    assert event == "lost" and r_high == -1.0 and task.done()
+    info = task.episode_info()
+    assert not info["success"] and info["reason"] == "dropped"

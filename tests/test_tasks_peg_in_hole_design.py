@@ -288,3 +288,12 @@ def test_letting_go_above_the_hole_is_a_drop() -> None:
         assert info.get("ended") and not info["success"] and info["reason"] == "dropped", info
     finally:
         env.close()
+
+
+def test_a_damage_on_the_seating_tick_is_still_a_failure(task: PegInHoleTask) -> None:
+    """The judge repeats the damage checks the per-tick terminations make: a galled bore or a
+    crushed grip found only when the episode is judged is no success."""
+    task.reset(_seed_with({"grasp": "nominal", "fit": "clean"}))
+    task._damage = "galled: set by the test"
+    info = task._judge(None)
+    assert not info["success"] and "galled: set by the test" in str(info["reason"])

@@ -21,7 +21,7 @@ crushes every thin-walled episode of the train set).
 Each move is a rest-to-rest straight line with the LAEL's own trapezoidal profile
 (:class:`~tdhl.control.trajectory.CartesianSegment`), fed to the env as per-tick velocities. The
 policy integrates the velocities it commands exactly as the flat env does
-(:meth:`~tdhl.tasks.base.TaskCell.flat_command`: 0.25 m/s and 1.5 rad/s full scale, the target
+(:meth:`~tdhl.tasks.base.TaskCell.flat_command`: 1 m/s and 1.5 rad/s full scale, the target
 kept in the workspace box), so it knows the env's TCP target without reading it, and a move is
 reached once the measured TCP (proprioception) is within 2 mm of its end.
 """

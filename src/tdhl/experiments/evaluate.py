@@ -47,13 +47,13 @@ class EvalConfig:
     disturbance: str = "default"
     """``none`` | ``default`` | ``stress``."""
     lighting: str = "auto"
-    """``normal`` | ``dim`` | ``dark``."""
+    """``auto`` (the level's) | ``normal`` | ``dim`` | ``dark``."""
     noise_snr_db: float | str | None = "auto"
     """Sensor SNR (dB), None for no noise, ``auto`` per level."""
     checkpoint: str | None = None
     """Policy file of a learned agent (default: the shipped one)."""
     timeout_s: float | None = None
-    """Episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
+    """Episode time limit (simulated s; None: the task's own budget)."""
     wind_m_s: tuple[float, float] | None = None
     """Mean wind speed range (m/s) replacing the level's (generalisation over wind levels)."""
     surface: str = "auto"

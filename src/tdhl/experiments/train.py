@@ -95,7 +95,7 @@ class TrainConfig:
     show_progress: bool = True
     """progress bar on stderr."""
     timeout_s: float | None = None
-    """episode time limit (simulated s; the tasks' 30 s, shorter only for plumbing checks)."""
+    """episode time limit (simulated s; None: the task's own budget)."""
     material_randomization: bool = False
     """draw each episode's materials around the catalog's (the env setting of the same name)."""
 

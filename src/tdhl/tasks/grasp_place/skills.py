@@ -183,7 +183,7 @@ class GraspSkills:
         if width > 2 * FINGER_TRAVEL_M - 0.005:
             raise OptionAbort("failed", f"object {width * 1000:.0f} mm wide does not fit")
         # The gripper is symmetric: of yaw and yaw ± π take the one nearest the wrist's yaw
-        # now (the wrist turns at 1.5 rad/s, the slowest part of a fast approach).
+        # now (the wrist turns at 2 rad/s, the slowest part of a fast approach).
         tcp = self._cell.robot.tcp_pose_world()
         wrist_yaw = math.atan2(float(tcp[1, 0]), float(tcp[0, 0]))
         yaw = wrist_yaw + math.remainder(yaw - wrist_yaw, math.pi)

@@ -668,6 +668,12 @@ class PegInHoleTask(Task):
                 reasons.append(f"force limit: {peak:.1f} N")
             if self._dropped:
                 reasons.append("dropped")
+            # The per-tick checks end the episode on these first; a damage done on the very
+            # tick the peg seats is still one.
+            for check in (_crushed, _damaged):
+                hit = check(self)
+                if hit is not None:
+                    reasons.append(hit)
             if cell.elapsed_s > self.timeout_s:
                 reasons.append("timeout")
         success = not reasons

@@ -9,7 +9,7 @@ The design (the task module's docstring says what each choice costs and why no f
 or sequence solves it):
 
 * **kind** (:data:`BALL_KINDS`): two look-alike polished spheres of r = 20 mm — a water-filled
-  blown-glass globe (p = 0.4; 0.4–0.7 mm wall, 36–41 g, breaks at 6.5–8.5 N of pad force) or a
+  blown-glass globe (p = 0.4; 0.4–0.7 mm wall, 36–39 g, breaks at 6.5–8.5 N of pad force) or a
   steel ballast sphere (p = 0.6; a 0.3–0.4 mm stainless shell filled with steel shot, 165–167 g,
   its wall dents at 30–34 N). Both are far stiffer than the pad's silicone skin at the forces
   that hold them (a filled shell is stiffened by its fill), so the pressure arrays see the same
@@ -118,7 +118,7 @@ BALL_KINDS: tuple[BallKind, ...] = (
         frosted_probability=0.7,
     ),
 )
-"""The shipped kinds. A water-filled glass globe (36–41 g) breaks at 6.5–8.5 N: above the
+"""The shipped kinds. A water-filled glass globe (36–39 g) breaks at 6.5–8.5 N: above the
 closing peak of a 3 N grip (≈ 3.2 N on the shaking ball) and the light grip's slip-loop cap
 (5.5 N), below the medium grip (9 N). It is never frosted (its fill would freeze and burst it).
 The heavy kind is a ballast sphere: a deep-drawn 0.3–0.4 mm stainless shell filled with steel

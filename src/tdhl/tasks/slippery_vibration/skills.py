@@ -470,7 +470,7 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
             ("pick",),
             f"close with {GRIP_LEVELS_N[level][0]:g} N"
             + (f", slip loop up to {GRIP_LEVELS_N[level][1]:g} N" if mode == "adaptive" else "")
-            + ", lift 15 cm (the first cm slowly, then at 1 m/s, 2 m/s²)",
+            + ", lift 15 cm (the first 7.5 mm slowly, then at 1 m/s, 2 m/s²)",
             run=partial(SlipperyVibrationSkills.grasp, level=level, mode=mode),
             r_high=grasp_r_high,
         )

@@ -13,7 +13,7 @@ pose):
 
 * the vibration: 5–20 Hz, 1–3 mm, along an axis of random azimuth and elevation;
 * the ball's **kind**, one of two look-alike polished spheres of r = 20 mm: a water-filled
-  blown-glass globe (p = 0.4; 36–41 g, breaks at 6.5–8.5 N of pad force) or a steel ballast
+  blown-glass globe (p = 0.4; 36–39 g, breaks at 6.5–8.5 N of pad force) or a steel ballast
   sphere (p = 0.6; a 0.3–0.4 mm stainless shell filled with steel shot, 165–167 g, its thin
   wall dents at 30–34 N). Both are far stiffer than the pad's silicone skin and equally
   polished, so the pressure arrays and the texture channel feel the same contact; the pads'
