@@ -495,8 +495,8 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "place",
         ("carry",),
-        "carry to the cup at 1 m/s (3 m/s²; the loaded descent brakes at 1 m/s²), lower the "
-        "last 7.5 mm slowly, release, retreat",
+        "carry to the cup at 1 m/s and 1 m/s² (one descending line: the loaded descent brakes "
+        "at 1 m/s²), lower the last 7.5 mm slowly, release, retreat",
         run=partial(
             SlipperyVibrationSkills.place,
             speed_m_s=SlipperyVibrationSkills.FAST_M_S,
@@ -506,7 +506,7 @@ SV_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "place_careful",
         ("carry",),
-        "as place at 0.25 m/s and 1 m/s² (gentler accelerations, slower)",
+        "as place at 0.25 m/s and 1 m/s² (the same acceleration, a quarter of the speed)",
         run=partial(
             SlipperyVibrationSkills.place,
             speed_m_s=SlipperyVibrationSkills.CAREFUL_M_S,
