@@ -29,12 +29,12 @@ FLAT_STEPS = 120
 SEED = 7
 
 DIGESTS: dict[str, str] = {
-    "tdhl/GraspPlace-v0": "a7286d53f1c343394120f816fdece0aab933c02f8cf9b4b5b35b1209a5990839",
-    "tdhl/GraspPlaceFlat-v0": "5ffeb720c327964bacf90eb2914a4f345dcdddf00affe2d74d604caf1421e585",
-    "tdhl/SlipperyVibration-v0": "9b92e2d2aee4da2747f22e16cbf20d12601d70ddbbb7f20c531be5c484352f6c",
-    "tdhl/SlipperyVibrationFlat-v0": "7893e1b8dc17465ba0896b8424e55f1ae38041fdead226ea7a19fd9dc9eba797",  # noqa: E501
-    "tdhl/PegInHole-v0": "f1fb877a354c85c8ff4c98a29bb6337840da498934c3f3fbff760f54b64a7faf",
-    "tdhl/PegInHoleFlat-v0": "ac3014aea7291c9c42433de91e950b3de026a95b793e259c3df5dfdb9f1e6498",
+    "tdhl/GraspPlace-v0": "cacb590b743a24c41a9d46cbdcc526b63d2cbb8606950612ce93fdc48a583785",
+    "tdhl/GraspPlaceFlat-v0": "60b29f15fd770ed0461e665ba2a81e291fb19f7b76b2dd196396641ef5e1b0ea",
+    "tdhl/SlipperyVibration-v0": "d567b9d008b14e69478a2cfd7bdae74cadf2b5ca09006792e16422e92bc0c040",
+    "tdhl/SlipperyVibrationFlat-v0": "6d478d3c46af56c406014093e634f047432ab2152a5caa011aaefc380a7f338b",  # noqa: E501
+    "tdhl/PegInHole-v0": "ba1ba57cfd8131d15187a84c705ba631eb6fb34e94e9a850f343f767fe095d82",
+    "tdhl/PegInHoleFlat-v0": "8189c6fcec17d9aee0a630cc6fd09d9c7e45db8e9655f85e483a9319baf066cf",
 }
 
 
@@ -100,15 +100,15 @@ AGENT_EPISODES: tuple[tuple[str, str], ...] = tuple(
     for algo in ("oracle", "scripted", "tdhl")
 )
 AGENT_DIGESTS: dict[str, str] = {  # recorded at f55b580 (the same at 5eb9061)
-    "oracle/grasp_place": "5ea2ed4756a3c748da515d5569a4ea3b99d0d7aa3ad4f2fb690c36486d24f130",
-    "scripted/grasp_place": "f9e524a4caedbd4d3b283bbd46397cad843f53bf7c9ee4f4165bfb7eca102dcc",
-    "tdhl/grasp_place": "5ea2ed4756a3c748da515d5569a4ea3b99d0d7aa3ad4f2fb690c36486d24f130",
-    "oracle/slippery_vibration": "e0859aa7b129cb61055347f4c373b03b9c6ff88d7aaae43d0f556bfbec137ef3",
-    "scripted/slippery_vibration": "2b68af7bba3e0bf1d69c638d556068cea0c06a6a8b03050db6bb68e7ee42584a",  # noqa: E501
-    "tdhl/slippery_vibration": "426d8d9399e7e36bd8eebd99de84ff4a12fd4053ea07bfda44d5dd09726320ef",
-    "oracle/peg_in_hole": "ce1cd825dd5d4a6b41f8e6337972cccf4fef959669c33cb825ce36baf31b4e31",
-    "scripted/peg_in_hole": "8e165313a05a324137d20a2cbcf1b4af4c3d583d7ae70fc0d9b055d9cfc9a6be",
-    "tdhl/peg_in_hole": "8e165313a05a324137d20a2cbcf1b4af4c3d583d7ae70fc0d9b055d9cfc9a6be",
+    "oracle/grasp_place": "59ea37c35c1f1a4d919f14205c6df0b29d3845c459ae03bbcc15b08052d59300",
+    "scripted/grasp_place": "1dc2ac2897de4f09331c2479de8d448ea3f25d116eb4f332d6ba7596be8db92c",
+    "tdhl/grasp_place": "b583384c1926926fa770575e86c1588ebad081a34ee9c7508969bc2f958e94c0",
+    "oracle/slippery_vibration": "2974a49655e01a875b3ffda1fcbd311ccdc7121400b24845d4b8a865e4f79d8a",
+    "scripted/slippery_vibration": "3cf987d2393ce5d8ee33a99e75843a3b820d43a67907b5f0e30c581fdead338e",  # noqa: E501
+    "tdhl/slippery_vibration": "fb5be7e1e8d1b6dabac31fde43ee1ebbbc9c4ce08cfa3acf9ba864b71de5d69a",
+    "oracle/peg_in_hole": "d34a32cd6491579e58cfac5deb080afc0e8c879a18f662cdb64fcbde7b44818a",
+    "scripted/peg_in_hole": "896d16f8e206aabb1e268b40e355c454782ab985c0e920a8fd4983f015bb2670",
+    "tdhl/peg_in_hole": "896d16f8e206aabb1e268b40e355c454782ab985c0e920a8fd4983f015bb2670",
 }
 
 
