@@ -18,6 +18,7 @@ from typing import Any
 # `tdhl --help` stays fast; tests/test_tables.py checks it.
 from tdhl.agents.algos import ALGOS, HIERARCHICAL, LEARNED_ALGOS, algo_spec
 from tdhl.tasks.registry import TASK_NAMES
+from tdhl.util import dumps_json
 
 
 def _human(value: Any) -> str:
@@ -41,7 +42,7 @@ def _print_result(result: dict[str, Any], as_json: bool, width: int) -> None:
     """One JSON object on stdout (full precision), or one aligned ``key value`` line per entry,
     rounded for people."""
     if as_json:
-        print(json.dumps(result, sort_keys=True))
+        print(dumps_json(result))
     else:
         for key, value in result.items():
             print(f"{key:{width}s} {_human(value)}")
@@ -75,7 +76,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from tdhl.experiments.bench.tactile import tactile_report
 
         report = tactile_report()
-        print(json.dumps(report, sort_keys=True, indent=None if args.json else 2))
+        print(dumps_json(report, indent=None if args.json else 2))
         return 0
     _print_result(run_bench(quick=args.quick), args.json, width=32)
     return 0
@@ -107,7 +108,7 @@ def _cmd_scripted(args: argparse.Namespace) -> int:
 
         atomic_write_json(args.out, summary)
     if args.json:
-        print(json.dumps(summary, sort_keys=True))
+        print(dumps_json(summary))
     else:
         print(format_summary(summary))
     return 0
@@ -160,6 +161,7 @@ def _env_values(args: argparse.Namespace) -> dict[str, Any]:
 
 def _cmd_eval(args: argparse.Namespace) -> int:
     from tdhl.experiments.evaluate import EvalConfig, evaluate
+    from tdhl.features.modalities import normalize_modalities
 
     config = EvalConfig(
         algo=args.algo,
@@ -169,6 +171,7 @@ def _cmd_eval(args: argparse.Namespace) -> int:
         **_env_values(args),
         checkpoint=args.checkpoint,
         adaptive=not args.no_adaptive,
+        modalities=None if args.modalities is None else normalize_modalities(args.modalities),
     )
     result = evaluate(config, workers=args.workers, progress=not args.json)
     if args.out:
@@ -194,7 +197,7 @@ def _cmd_calibrate(args: argparse.Namespace) -> int:
     )
     result = calibrate(config, workers=args.workers, progress=not args.json, out=args.out)
     if args.json:
-        print(json.dumps(result, sort_keys=True))
+        print(dumps_json(result))
     else:
         print(format_table(result))
     return 0
@@ -325,7 +328,7 @@ TRAIN_ALGOS = LEARNED_ALGOS
 # not); tests/test_tables.py pins each to its table.
 DISTURBANCE_LEVELS = ("none", "default", "stress")
 """``tdhl.tasks.scenarios.LEVELS``."""
-LIGHTINGS = ("normal", "dim", "dark")
+LIGHTINGS = ("auto", "normal", "dim", "dark")
 """The keys of ``tdhl.tasks.base.LIGHTING_FACTORS``."""
 SURFACES = ("auto", "flat", "slope")
 """``tdhl.tasks.base.SURFACES``."""
@@ -365,7 +368,12 @@ def _env_args(
         )
     if not generalisation:
         return
-    parser.add_argument("--lighting", default="normal", choices=LIGHTINGS)
+    parser.add_argument(
+        "--lighting",
+        default="auto",
+        choices=LIGHTINGS,
+        help="the pose estimate's lighting (default auto: the level's, dim in stress)",
+    )
     parser.add_argument(
         "--surface",
         default="auto",
@@ -458,6 +466,12 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="options without the slip loop, TDHL-RL without slip re-planning",
     )
+    ev.add_argument(
+        "--modalities",
+        default=None,
+        help="tactile modalities the agent observes, comma-separated (pressure, texture, "
+        "temperature; default: the algo's own), e.g. --modalities pressure",
+    )
     ev.add_argument("--out", default=None, help="also write the result JSON here")
     ev.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     ev.set_defaults(func=_cmd_eval)
@@ -474,8 +488,8 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument(
         "--search-trials",
         type=_positive_int,
-        default=3,
-        help="episodes per candidate of the sequence search, on their own seeds (default 3)",
+        default=5,
+        help="episodes per candidate of the sequence search, on their own seeds (default 5)",
     )
     ca.add_argument(
         "--max-length",
@@ -486,15 +500,15 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument(
         "--beam",
         type=_positive_int,
-        default=1,
-        help="sequences the search extends at each length (default 1: greedy); it costs at "
+        default=2,
+        help="sequences the search extends at each length (default 2; 1: greedy); it costs at "
         "most SEARCH_TRIALS x (start options + (MAX_LENGTH - 1) x BEAM x options) episodes",
     )
     ca.add_argument(
         "--timeout-s",
         type=float,
-        default=30.0,
-        help="episode time limit, simulated s (default 30, the tasks'; shorter only for "
+        default=None,
+        help="episode time limit, simulated s (default: the task's own; shorter only for "
         "plumbing checks)",
     )
     ca.add_argument("--out", default=None, help="also write the table JSON here")

@@ -5,6 +5,14 @@ Wind is aerodynamic drag on the exposed objects, F = ½·ρ·C_d·A·|v|·v with
 relative to the object, A the object's area projected normal to the wind. The wind speed follows
 an Ornstein–Uhlenbeck process (gusts) around a mean drawn per episode from the configured range,
 and the direction drifts slowly. Everything draws from the ``numpy.random.Generator`` passed in.
+
+A wind may blow on held objects only (:attr:`WindConfig.held_only`, the ``default`` and
+``stress`` levels): the
+drag then acts on an exposed body while it touches the robot (held, or pressed into a fixture),
+never on one resting on the table — the workpieces wait in a sheltered tray and the gusts come
+across the transport path. Without it, a 10 m/s wind blew light objects off the table before any
+agent could act (the privileged oracle reached 51 % in stress, BENCHMARKS): failure by fate, not
+by decision (issue 16).
 """
 
 from __future__ import annotations
@@ -51,6 +59,8 @@ class WindConfig:
     """Standard deviation rate of the direction's random walk (rad/√s)."""
     drag_coefficient: float = DRAG_COEFFICIENT
     """C_d of the exposed objects."""
+    held_only: bool = False
+    """Blow only on exposed bodies that touch the robot (see the module docstring)."""
 
     def __post_init__(self) -> None:
         # Physical ranges (see GUST_SIGMA_M_S ... and tdhl.limits.WIND_M_S for the reasons).
@@ -61,8 +71,10 @@ class WindConfig:
         DRAG_COEFFICIENT_RANGE.check("WindConfig.drag_coefficient", self.drag_coefficient)
 
 
-DEFAULT_WIND = WindConfig()
-STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0))
+DEFAULT_WIND = WindConfig(held_only=True)
+"""Default: 0–5 m/s (σ 1 m/s gusts) on whatever the robot holds."""
+STRESS_WIND = WindConfig(speed_range_m_s=(7.0, 10.0), gust_sigma_m_s=2.5, held_only=True)
+"""Stress: strong gusty wind (7–10 m/s mean, σ 2.5 m/s gusts) on whatever the robot holds."""
 
 
 class Wind:
@@ -101,13 +113,25 @@ class Wind:
         self._steps_left = 0
         self.enabled = hi > 0
         if self.enabled:
-            self.world.add_hook(self.name, self._apply)
+            self.world.add_hook(self.name, self._apply, chunk_limit=self._chunk_limit)
         else:
             self.world.remove_hook(self.name)
 
     def stop(self) -> None:
         self.enabled = False
         self.world.remove_hook(self.name)
+
+    ROBOT_BODY = "robot"
+    """The world's name of the body whose touch makes an object "held" (:attr:`held_only`)."""
+
+    def _blows_on(self, body_id: int) -> bool:
+        if not self.config.held_only:
+            return True
+        try:
+            robot = self.world.body(self.ROBOT_BODY)
+        except KeyError:  # a world without a robot holds nothing
+            return False
+        return len(self.world.client.getContactPoints(bodyA=body_id, bodyB=robot)) > 0
 
     def expose(self, body_id: int) -> None:
         """Register a body as exposed to the wind (its AABB fixes its frontal area)."""
@@ -118,6 +142,7 @@ class Wind:
             lo, hi = np.minimum(lo, l2), np.maximum(hi, h2)
         self._bodies[body_id] = hi - lo
         self._forces = []
+        self._steps_left = 0  # the new body's drag from the next step on
 
     def drag_force_n(self, body_id: int) -> Array:
         """Drag on ``body_id`` now: ½ρC_dA|v_rel|v_rel (N, world frame)."""
@@ -156,13 +181,19 @@ class Wind:
     this many physics steps (100 Hz: gusts have a 0.5 s time constant) and the force re-applied
     every step (PyBullet clears external forces after each step)."""
 
+    def _chunk_limit(self, world: World) -> int:
+        """The steps one ``stepSimulation`` call may span for the wind: up to its next update
+        (the drag it applies is constant until then; PyBullet holds an external force over the
+        sub-steps of one call)."""
+        return self._steps_left if self._steps_left > 0 else self.UPDATE_EVERY_STEPS
+
     def _apply(self, world: World) -> None:
         c = world.client
-        if self._steps_left <= 0 or len(self._forces) != len(self._bodies):
+        if self._steps_left <= 0:
             self._advance(world.dt_s * self.UPDATE_EVERY_STEPS)
-            self._forces = [(b, self._drag(b)) for b in self._bodies]
+            self._forces = [(b, self._drag(b)) for b in self._bodies if self._blows_on(b)]
             self._steps_left = self.UPDATE_EVERY_STEPS
-        self._steps_left -= 1
+        self._steps_left -= world.chunk_steps
         for body_id, force in self._forces:
             pos, _ = c.getBasePositionAndOrientation(body_id)
             c.applyExternalForce(body_id, -1, force, pos, pybullet.WORLD_FRAME)
@@ -199,8 +230,11 @@ class ObstacleConfig:
 DEFAULT_OBSTACLE = ObstacleConfig(probability=0.5, clear_radius_m=0.08, max_push_force_n=20.0)
 """Default level: half the episodes see a crossing, which keeps 8 cm from the given points (the
 tasks pass the object's start and the target) and pushes with at most 20 N."""
-STRESS_OBSTACLE = ObstacleConfig()
-"""Stress level: a crossing every episode, anywhere, pushing with up to 40 N."""
+STRESS_OBSTACLE = ObstacleConfig(clear_radius_m=0.08)
+"""Stress level: a crossing every episode pushing with up to 40 N, keeping 8 cm from the
+object's start and the target like the default level's (until issue 16 it crossed anywhere and
+pushed resting objects off the table before the robot acted); it can still hit the arm and
+what it carries."""
 
 
 class MovingObstacle:
@@ -287,7 +321,14 @@ class MovingObstacle:
             self.stop()
             return
         self.start_s = t0_s + start
-        self.world.add_hook(self._hook, self._drive)
+        self.world.add_hook(self._hook, self._drive, chunk_limit=self._chunk_limit)
+
+    def _chunk_limit(self, world: World) -> int:
+        """Before the crossing starts nothing moves, so one ``stepSimulation`` call may span the
+        steps up to the start; once the box drives, every step is its own call."""
+        if world.time_s + world.dt_s * 0.5 < self.start_s:
+            return max(1, int((self.start_s - world.time_s) / world.dt_s))
+        return 1
 
     def stop(self) -> None:
         self.world.remove_hook(self._hook)

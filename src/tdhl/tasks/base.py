@@ -100,14 +100,16 @@ class TaskSettings:
     the signal); None turns noise off; ``"auto"``: the level's
     (:attr:`~tdhl.tasks.scenarios.Scenario.noise_snr_db`: none off, default 20 dB, stress
     10 dB)."""
-    lighting: str | float = "normal"
+    lighting: str | float = "auto"
     """``normal`` | ``dim`` | ``dark`` or a factor in :data:`~tdhl.limits.LIGHTING_FACTOR`
-    (1–20) on the pose estimate's noise."""
+    (1–20) on the pose estimate's noise; ``auto``: the level's
+    (:attr:`~tdhl.tasks.scenarios.Scenario.lighting`: dim in stress, else normal)."""
     modalities: tuple[str, ...] = MODALITIES
     """Tactile modalities the features include (subset of pressure, texture, temperature); one
     name as a plain string (``"pressure"``) or comma-separated names are accepted too."""
-    timeout_s: float = 30.0
-    """Episode time limit (simulated s), within :data:`~tdhl.limits.TIMEOUT_S` (0.1–30 s)."""
+    timeout_s: float | None = None
+    """Episode time limit (simulated s), within :data:`~tdhl.limits.TIMEOUT_S` (0.1–30 s);
+    None: the task's own (:attr:`Task.default_timeout_s`)."""
     slip_loop: bool = True
     """Whether options may run the eq.-7 slip loop (False: grips stay at their start force — the
     w/o-AA ablation of the paper)."""
@@ -139,7 +141,8 @@ class TaskSettings:
                 object.__setattr__(
                     self, "wind_m_s", check_speed_range("wind_m_s", self.wind_m_s, WIND_M_S)
                 )
-            TIMEOUT_S.check("timeout_s", self.timeout_s)
+            if self.timeout_s is not None:
+                TIMEOUT_S.check("timeout_s", self.timeout_s)
         except ValueError as exc:
             raise TaskError(str(exc)) from None
         try:
@@ -154,10 +157,11 @@ class TaskSettings:
 
     def lighting_factor(self) -> float:
         """The estimate-noise multiplier of :attr:`lighting`."""
-        known = ", ".join(LIGHTING_FACTORS)
+        known = ", ".join(("auto", *LIGHTING_FACTORS))
         if isinstance(self.lighting, str):
+            name = scenario(self.disturbance).lighting if self.lighting == "auto" else self.lighting
             try:
-                return LIGHTING_FACTORS[self.lighting]
+                return LIGHTING_FACTORS[name]
             except KeyError:
                 raise TaskError(
                     f"unknown lighting {self.lighting!r}; known: {known}, "
@@ -282,6 +286,9 @@ def _timed_out(task: Task) -> str | None:
 
 TIMEOUT = Termination("timeout", _timed_out, event="timeout")
 """The episode's time limit (``TaskSettings.timeout_s``) ran out."""
+
+DEFAULT_TIMEOUT_S = 30.0
+"""A task's episode time limit unless it sets its own (:attr:`Task.default_timeout_s`)."""
 
 
 def unstable(bodies: Callable[[Any], tuple[int, ...]], every_ticks: int = 10) -> Termination:
@@ -447,6 +454,9 @@ longer than building the scene)."""
 class TaskCell:
     """World + table + robot + LAEL + tactile suite + features + estimator + disturbances."""
 
+    _rebuild_extractors: ClassVar[dict[FeatureConfig, TactileFeatureExtractor]] = {}
+    """The feature extractors cells built by a rebuild share (see ``__init__``)."""
+
     def __init__(self, settings: TaskSettings, default_object_set: str) -> None:
         self.settings = settings
         # A rebuild (Task._fresh_server) reuses the catalog of the cell it rebuilds.
@@ -468,7 +478,18 @@ class TaskCell:
         self.suite = TactileSuite.for_robot(
             self.world, self.robot, SuiteConfig(noise_snr_db=settings.snr_db())
         )
-        self.features = TactileFeatureExtractor(FeatureConfig(modalities=settings.modalities))
+        feature_config = FeatureConfig(modalities=settings.modalities)
+        if _REBUILDING:
+            # A rebuild (Task._fresh_server) keeps only the new physics server and shape caches
+            # of this cell; its extractor is never used, so rebuilds share one per config
+            # instead of designing the filter banks again (~12 ms of a ~60 ms reset).
+            extractor = TaskCell._rebuild_extractors.get(feature_config)
+            if extractor is None:
+                extractor = TactileFeatureExtractor(feature_config)
+                TaskCell._rebuild_extractors[feature_config] = extractor
+            self.features = extractor
+        else:
+            self.features = TactileFeatureExtractor(feature_config)
         self.feature_dims = TactileFeatureExtractor.dims(self.features.config)
         self.feature_slices = modality_slices(self.feature_dims)
         self.tactile_dim = sum(self.feature_dims.values())
@@ -493,6 +514,8 @@ class TaskCell:
         self.touch_tactile = self.tactile
         self.t0_s = 0.0
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.stats = TickStats()
         self._force_target_n: float | None = None
         self._flat_pose: Array | None = None
@@ -533,6 +556,8 @@ class TaskCell:
         self.tactile = np.zeros(self.tactile_dim, dtype=np.float32)
         self.touch_tactile = self.tactile
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.stats = TickStats()
         self._force_target_n = None
         self._flat_pose = None
@@ -543,6 +568,8 @@ class TaskCell:
         self.suite.read(self.world)
         self.features.reset()
         self.peak_pad_force_n = 0.0
+        self.peak_sustained_pad_force_n = 0.0
+        self._trace_tail = np.zeros((len(self.suite.pads), 0))
         self.slip_response.reset()
         self.t0_s = self.world.time_s
 
@@ -575,8 +602,13 @@ class TaskCell:
         return self.world.time_s - self.t0_s
 
     @property
+    def timeout_s(self) -> float:
+        """The episode's time limit (s): the settings' (the task fills in its own default)."""
+        return self.settings.timeout_s or DEFAULT_TIMEOUT_S
+
+    @property
     def timed_out(self) -> bool:
-        return self.elapsed_s >= self.settings.timeout_s
+        return self.elapsed_s >= self.timeout_s
 
     # -- grip ----------------------------------------------------------------------------------
     def grip(self, force_n: float, cap_n: float | None = None, speed_m_s: float = 0.08) -> None:
@@ -598,8 +630,31 @@ class TaskCell:
     TOUCH_N = 0.3
     """Summed pressure per array above which the touch memory is refreshed (N)."""
 
+    SUSTAINED_STEPS = 11
+    """Physics steps a pad load must last to count as sustained: the labelled contact force is
+    sampled at the contact-kinematics rate (100 Hz) and held in between, so 11 steps are two
+    samples in a row (10 ms)."""
+
+    def _track_sustained(self, trace: Array) -> None:
+        """Raise :attr:`peak_sustained_pad_force_n`: the highest pad force held for
+        :data:`SUSTAINED_STEPS` physics steps in a row (the window's minimum, windows running
+        across tick boundaries). A brittle object breaks under a squeeze, not under the
+        impulse of a light ball bouncing off an open pad (measured: a glass ball hopping off
+        the vibrating plate at 0.2 m/s reads 36 N at one contact sample, 4 N one step later,
+        nothing at the next sample)."""
+        w = self.SUSTAINED_STEPS
+        joined = np.concatenate([self._trace_tail, trace], axis=1)
+        if joined.shape[1] >= w:
+            windows = np.lib.stride_tricks.sliding_window_view(joined, w, axis=1)
+            peak = float(windows.min(axis=2).max())
+            self.peak_sustained_pad_force_n = max(self.peak_sustained_pad_force_n, peak)
+        self._trace_tail = joined[:, -(w - 1) :]
+
     # -- flat low-level control -----------------------------------------------------------------
-    FLAT_SPEED_M_S = 0.25
+    FLAT_SPEED_M_S = 1.0
+    """Full-scale TCP speed of a flat action (m/s): the UR5e's tool limit, the pace the options
+    move at (issue 16; it was 0.25 m/s, so a flat agent could not finish a pick inside a task's
+    paper-pace time budget)."""
     FLAT_YAW_RATE_RAD_S = 1.5
     FLAT_GRIP_RANGE_N = (GRIP_FORCE_MIN_N, 90.0)
     """Grip force (N) as grip → 0⁺ and at grip = 1: the one source of the flat grip levels."""
@@ -617,13 +672,20 @@ class TaskCell:
         if self._flat_pose is None:
             self._flat_pose = self.robot.tcp_pose_world()
             self._flat_yaw = tcp_yaw(self._flat_pose)
-        v = np.asarray(action[:3], dtype=float) * self.FLAT_SPEED_M_S
-        w = float(action[3]) * self.FLAT_YAW_RATE_RAD_S
-        xyz = clamp_to_workspace(self._flat_pose[:3, 3] + v * self.dt_s)
-        self._flat_yaw = math.remainder(self._flat_yaw + w * self.dt_s, 2 * math.pi)
+        # Plain floats (five values; this runs every flat tick).
+        a = np.asarray(action, dtype=float).tolist()
+        speed, dt = self.FLAT_SPEED_M_S, self.dt_s
+        v = (a[0] * speed, a[1] * speed, a[2] * speed)
+        w = a[3] * self.FLAT_YAW_RATE_RAD_S
+        pose = self._flat_pose
+        xyz = [
+            min(max(float(pose[k, 3]) + v[k] * dt, lo), hi)
+            for k, lo, hi in zip(range(3), WORKSPACE_LO_M, WORKSPACE_HI_M, strict=True)
+        ]
+        self._flat_yaw = math.remainder(self._flat_yaw + w * dt, 2 * math.pi)
         self._flat_pose = top_down_pose(xyz, self._flat_yaw)
         self.controller.servo(self._flat_pose, np.array([v[0], v[1], v[2], 0.0, 0.0, w]))
-        grip = float(action[4])
+        grip = a[4]
         if grip > 0:
             lo, hi = self.FLAT_GRIP_RANGE_N
             force = lo + grip * (hi - lo)
@@ -663,6 +725,7 @@ class TaskCell:
         trace = frame.truth.normal_force_trace_n
         if trace.shape[1]:
             self.peak_pad_force_n = max(self.peak_pad_force_n, float(trace.max()))
+            self._track_sustained(trace)
         st = self.stats
         st.ticks += 1
         st.tracking_sum_m += self.controller.last_tracking_error_m
@@ -683,27 +746,25 @@ class TaskCell:
     # -- observation pieces --------------------------------------------------------------------
     def proprio(self) -> NDArray[np.float32]:
         """Proprioception (see :data:`PROPRIO_DIM`)."""
-        q, qd, _ = self.robot.joint_state(copy=False)
-        tcp_xyz, yaw = self.robot.tcp_position_yaw()
-        out = np.concatenate(
-            [
-                q,
-                qd,
-                tcp_xyz,
-                [math.cos(yaw), math.sin(yaw)],
-                [
-                    self.robot.opening_m() / (2 * FINGER_TRAVEL_M),
-                    self.robot.measured_grip_force_n() / 100.0,
-                    self.robot.commanded_grip_force_n / 100.0
-                    if self.robot.gripper_closing
-                    else 0.0,
-                    min(self.elapsed_s / self.settings.timeout_s, 1.0),
-                ],
-            ]
+        robot = self.robot
+        q, qd, _ = robot.joint_state(copy=False)
+        tcp_xyz, yaw = robot.tcp_position_yaw()
+        # One list of floats and one conversion (the numpy concatenate of eight pieces cost more).
+        values = q.tolist()
+        values += qd.tolist()
+        values += tcp_xyz
+        values += (
+            math.cos(yaw),
+            math.sin(yaw),
+            robot.opening_m() / (2 * FINGER_TRAVEL_M),
+            robot.measured_grip_force_n() / 100.0,
+            robot.commanded_grip_force_n / 100.0 if robot.gripper_closing else 0.0,
+            min(self.elapsed_s / self.timeout_s, 1.0),
         )
-        if not np.isfinite(out).all():
+        out = np.array(values, dtype=np.float32)
+        if not math.isfinite(sum(values)):
             out = np.nan_to_num(out, nan=0.0)
-        return out.astype(np.float32)
+        return out
 
     # -- checks --------------------------------------------------------------------------------
     def off_table(self, body_id: int) -> bool:
@@ -761,9 +822,20 @@ class Task(ABC):
     terminations: ClassVar[tuple[Termination, ...]] = ()
     """The early ends :meth:`_check` tries, in order (force limit, drop, timeout, ...)."""
 
+    default_timeout_s: ClassVar[float] = DEFAULT_TIMEOUT_S
+    """The task's episode time limit (simulated s) when ``TaskSettings.timeout_s`` is None: part
+    of the task's design (what retries and regrasps may cost)."""
+
     def __init__(self, settings: TaskSettings) -> None:
+        if settings.timeout_s is None:  # the task's own budget, seen by the cell and the task
+            settings = dataclasses.replace(settings, timeout_s=self.default_timeout_s)
         self.settings = settings
         self.episode = EpisodeState()
+
+    @property
+    def timeout_s(self) -> float:
+        """This task's episode time limit (s)."""
+        return self.settings.timeout_s or self.default_timeout_s
 
     keeps_own_objects: ClassVar[bool] = False
     """Whether the level's object set (the ``stress`` objects) does not apply: the task's objects
@@ -1090,10 +1162,12 @@ class Motions:
         timeout_s: float = 6.0,
         tol_m: float = 2e-3,
         until: Callable[[], bool] | None = None,
+        accel_m_s2: float | None = None,
     ) -> bool:
-        """Move the TCP along a straight segment; True once there (or once ``until()``)."""
+        """Move the TCP along a straight segment at up to ``speed_m_s`` and ``accel_m_s2`` (None:
+        the LAEL's default); True once there (or once ``until()``)."""
         ctrl = self.cell.controller
-        ctrl.move_to(pose, speed_m_s)
+        ctrl.move_to(pose, speed_m_s, accel_m_s2)
         for _ in range(max(1, int(timeout_s / ctrl.dt_s))):
             self.tick()
             if until is not None and until():
@@ -1110,10 +1184,17 @@ class Motions:
                 return True
         return False
 
-    def close(self, force_n: float, cap_n: float | None = None, timeout_s: float = 1.5) -> float:
-        """Close with ``force_n`` until the fingers stall (5 still ticks); returns the opening."""
+    def close(
+        self,
+        force_n: float,
+        cap_n: float | None = None,
+        timeout_s: float = 1.5,
+        speed_m_s: float = 0.08,
+    ) -> float:
+        """Close with ``force_n`` (``cap_n``: the slip loop's cap) at finger speed ``speed_m_s``
+        until the fingers stall (5 still ticks); returns the opening."""
         cell = self.cell
-        cell.grip(force_n, cap_n)
+        cell.grip(force_n, cap_n, speed_m_s=speed_m_s)
         robot = cell.robot
         still = 0
         prev = robot.opening_m()
