@@ -45,7 +45,9 @@ def test_env_slip_loop_switch_changes_who_responds() -> None:
         env = gym.make("tdhl/GraspPlace-v0", slip_loop=slip_loop)
         try:
             agent = make_calibration_agent("fixed:grasp_power_light", env)
-            obs, info = env.reset(seed=1)  # an oily metal: the light grasp slips
+            # An oily metal (every metal carries a cutting-fluid film): the light grasp slips.
+            # The object is named: since issue 16 seed 1 alone draws a cone the grasp holds.
+            obs, info = env.reset(seed=1, options={"object": "alu_cylinder_25x60"})
             done = False
             while not done:
                 obs, _, terminated, truncated, info = env.step(agent.predict(obs)[0])

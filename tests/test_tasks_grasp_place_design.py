@@ -235,9 +235,14 @@ def test_letting_go_above_the_target_is_a_drop() -> None:
 
 
 def test_an_object_lost_in_transport_is_a_drop(task: GraspPlaceTask) -> None:
-    """``transport`` ending ``lost`` (the grip let the object go in the carry) ends the episode
-    as a drop, even where the hand opened before the per-tick drop check fired."""
+    """``transport`` ending ``lost`` after a lift (the grip let the object go in the carry)
+    ends the episode as a drop, even where the hand opened before the per-tick drop check
+    fired; without a lift (the object never left the table) the episode goes on."""
     task.reset(0, _spec(task, "pla_cube_50"))
+    task._after_option("lost", 0.0)
+    assert not task.done()
+    task.reset(0, _spec(task, "pla_cube_50"))
+    task._lifted = True  # as the per-tick check sets it once the object is up in both pads
     event, r_high = task._after_option("lost", 0.0)
     assert event == "lost" and r_high == -1.0 and task.done()
     info = task.episode_info()

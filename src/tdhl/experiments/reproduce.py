@@ -566,6 +566,12 @@ def _kill_pool(pool: ProcessPoolExecutor) -> None:
             proc.join(timeout=5.0)
             if proc.is_alive():
                 proc.kill()
+    # Let the executor's manager thread finish (it closes its wake-up pipe): otherwise the
+    # interpreter's exit hook for process pools may write to that pipe while the thread closes
+    # it, and print an "OSError: Bad file descriptor" traceback at exit (Python 3.11).
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5.0)
 
 
 def _run_all_ray(

@@ -467,12 +467,14 @@ class GraspPlaceTask(Task):
     # -- outcome, progress and judgement -------------------------------------------------------
     def _after_option(self, event: str, r_high: float) -> tuple[str, float]:
         """A placement ends the episode: judged now, and the choice scored by its success. An
-        object lost in transport fell from the carry height: a drop, even where the skill
-        opened the hand before the per-tick drop check fired (which clears the lift)."""
+        object that was lifted and then lost in transport fell from the carry height: a drop,
+        even where the skill opened the hand before the per-tick drop check fired (the next
+        tick would clear the lift). One that never left its support (a grip too weak to lift
+        it) is no drop: the agent may grasp again, at the cost of time."""
         if event == "placed":
             self._finish(None)
             r_high = 1.0 if self.episode.info["success"] else -0.5
-        elif event == "lost":
+        elif event == "lost" and self._lifted:
             self._dropped = True
             self._finish("dropped")
             r_high = -1.0  # as a drop the per-tick check catches
