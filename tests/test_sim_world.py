@@ -11,6 +11,7 @@ import numpy as np
 import psutil
 import pytest
 
+from step_calls import count_step_calls
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController
 from tdhl.experiments.bench import run_bench
@@ -179,14 +180,7 @@ def _grasp_and_carry(one_call_per_step: bool) -> tuple[Any, ...]:
             world.add_hook("every_step", lambda w: None)
         ctrl = CartesianController(robot)
         ctrl.move_to(top_down_pose([0.5, 0.0, 0.05], 0.0), 0.5)
-        calls = [0]
-        raw = world.client.stepSimulation
-
-        def counted() -> None:
-            calls[0] += 1
-            raw()
-
-        world.client.stepSimulation = counted
+        calls = count_step_calls(world)
         frames = []
         for t in range(400):
             if t == 150:

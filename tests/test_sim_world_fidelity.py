@@ -20,6 +20,7 @@ import numpy as np
 import pybullet
 import pytest
 
+from step_calls import count_step_calls
 from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import TOOL_ACCEL_LIMIT_M_S2, TOOL_SPEED_LIMIT_M_S, CartesianController
 from tdhl.experiments.bench.tactile import f1_score, hold_object, induced_slip_trial
@@ -126,14 +127,7 @@ def test_film_and_vibration_are_1_khz_signals_in_free_space_and_in_contact() -> 
     try:
         suite = TactileSuite.for_robot(world, held.robot, SuiteConfig(noise_snr_db=20.0))
         suite.attach(held.obj.body_id, CATALOG.get("steel_cube_40"))
-        calls = [0]
-        raw = world.client.stepSimulation
-
-        def counted() -> None:
-            calls[0] += 1
-            raw()
-
-        world.client.stepSimulation = counted
+        calls = count_step_calls(world)
         world.step(30)  # the new suite's film settles on the load (2 ms response)
         suite.read()
         calls[0] = 0
