@@ -635,16 +635,18 @@ class TaskCell:
     sampled at the contact-kinematics rate (100 Hz) and held in between, so 11 steps are two
     samples in a row (10 ms)."""
 
-    def _track_sustained(self, trace: Array) -> None:
+    def _track_sustained(self, trace: Array, top_n: float) -> None:
         """Raise :attr:`peak_sustained_pad_force_n`: the highest pad force held for
         :data:`SUSTAINED_STEPS` physics steps in a row (the window's minimum, windows running
         across tick boundaries). A brittle object breaks under a squeeze, not under the
         impulse of a light ball bouncing off an open pad (measured: a glass ball hopping off
         the vibrating plate at 0.2 m/s reads 36 N at one contact sample, 4 N one step later,
-        nothing at the next sample)."""
+        nothing at the next sample). ``top_n``: the largest sample of ``trace``."""
         w = self.SUSTAINED_STEPS
         joined = np.concatenate([self._trace_tail, trace], axis=1)
-        if joined.shape[1] >= w:
+        # A window's minimum is at most the largest sample: only a new high can raise the peak
+        # (most ticks on this hot path skip the windows).
+        if joined.shape[1] >= w and top_n > self.peak_sustained_pad_force_n:
             windows = np.lib.stride_tricks.sliding_window_view(joined, w, axis=1)
             peak = float(windows.min(axis=2).max())
             self.peak_sustained_pad_force_n = max(self.peak_sustained_pad_force_n, peak)
@@ -724,8 +726,9 @@ class TaskCell:
         )
         trace = frame.truth.normal_force_trace_n
         if trace.shape[1]:
-            self.peak_pad_force_n = max(self.peak_pad_force_n, float(trace.max()))
-            self._track_sustained(trace)
+            top = float(trace.max())
+            self.peak_pad_force_n = max(self.peak_pad_force_n, top)
+            self._track_sustained(trace, top)
         st = self.stats
         st.ticks += 1
         st.tracking_sum_m += self.controller.last_tracking_error_m
