@@ -26,6 +26,8 @@ from tdhl.agents.algos import (
     HIERARCHICAL,
     KINDS,
     LEARNED_ALGOS,
+    OPTION,
+    SB3_ALGOS,
     algo_spec,
     lookup,
 )
@@ -164,7 +166,9 @@ def test_every_algo_resolves() -> None:
 
     assert LEARNED_ALGOS + CALIBRATION_ALGOS == tuple(ALGOS)  # learned first
     assert CALIBRATION_AGENTS == CALIBRATION_ALGOS
-    assert set(FLAT_ALGOS) == set(FLAT_BASELINES)
+    assert set(SB3_ALGOS) == set(FLAT_BASELINES)
+    assert set(FLAT_ALGOS) == {n for n, c in FLAT_BASELINES.items() if c.level == "flat"}
+    assert {n for n in SB3_ALGOS if ALGOS[n].kind == OPTION} == {"dqn_options", "ppo_options"}
     for name, spec in ALGOS.items():
         assert spec.name == name and spec.kind in KINDS
         if not spec.learned:
@@ -179,6 +183,7 @@ def test_every_algo_resolves() -> None:
         cls = TDHLConfig if spec.kind == HIERARCHICAL else FlatBaselineConfig
         assert isinstance(config, cls), name
         assert spec.flat == (spec.kind == FLAT) == spec.policy.flat_env
+        assert spec.sb3 == (spec.kind in (FLAT, OPTION))
         for field in spec.fixed_fields:
             assert hasattr(config, field), (name, field)
         for fn in (spec.policy.load, spec.policy.check, spec.policy.compact):
@@ -212,6 +217,8 @@ def test_the_trainer_and_the_envs_follow_the_kind() -> None:
     for name in FLAT_ALGOS:
         flat, kwargs = env_for(name, "grasp_place")
         assert flat and "slip_loop" not in kwargs
+    for name in ("dqn_options", "ppo_options"):  # options without the slip loop, as HL-RL
+        assert env_for(name, "grasp_place") == (False, {"slip_loop": False})
     assert env_for("oracle", "grasp_place") == (False, {})
     assert env_for("fixed:grasp", "grasp_place") == (False, {})
     assert env_for("sequence:grasp_power_firm,transport", "grasp_place") == (False, {})

@@ -9,6 +9,8 @@ choices. An algo is of one :data:`KINDS`:
   option-level env (TDHL-RL and Traditional HL-RL), policy files ``.pt``;
 * ``flat`` — a :class:`~tdhl.agents.sb3.FlatBaselineAgent` on the flat env (Table 1's baselines
   and the SOTA-inspired agents), policy files ``.zip``;
+* ``option`` — the same stable-baselines3 agent choosing options on the option-level env (the
+  paper's standard DQN / PPO at the option level, with action masking), policy files ``.zip``;
 * ``calibration`` — the untrained reference agents of :mod:`tdhl.agents.calibration`.
 
 Everything heavy is imported inside the functions the table holds: this module itself costs
@@ -27,8 +29,11 @@ PathLike = str | os.PathLike[str]
 
 HIERARCHICAL = "hierarchical"
 FLAT = "flat"
+OPTION = "option"
 CALIBRATION = "calibration"
-KINDS: tuple[str, ...] = (HIERARCHICAL, FLAT, CALIBRATION)
+KINDS: tuple[str, ...] = (HIERARCHICAL, FLAT, OPTION, CALIBRATION)
+SB3_KINDS: tuple[str, ...] = (FLAT, OPTION)
+"""The kinds whose agents are stable-baselines3 learners (config ``FlatBaselineConfig``)."""
 
 
 @dataclass(frozen=True)
@@ -102,7 +107,8 @@ def _flat_compact(src: PathLike, dest: PathLike) -> Path:
 
 
 def _flat_env(spec: AlgoSpec, policy: Callable[[], PathLike]) -> dict[str, Any]:
-    """The modalities (and raw pressure) of the algo's default config; reads no policy."""
+    """The modalities (and raw pressure; at the option level no slip loop) of the algo's default
+    config; reads no policy."""
     from tdhl.agents.sb3 import flat_env_kwargs
 
     return flat_env_kwargs(spec.default_config(), {})
@@ -121,6 +127,15 @@ POLICY_FORMATS: Mapping[str, PolicyFormat] = {
     FLAT: PolicyFormat(
         "zip",
         flat_env=True,
+        load=_flat_load,
+        check=_flat_check,
+        compact=_flat_compact,
+        env_kwargs=_flat_env,
+        named_by_algo=False,
+    ),
+    OPTION: PolicyFormat(
+        "zip",
+        flat_env=False,
         load=_flat_load,
         check=_flat_check,
         compact=_flat_compact,
@@ -186,6 +201,12 @@ class AlgoSpec:
         return self.kind == FLAT
 
     @property
+    def sb3(self) -> bool:
+        """Whether its agents are stable-baselines3 learners (flat or option-level; their
+        config is a ``FlatBaselineConfig``, their trainer ``tdhl train``'s SB3 one)."""
+        return self.kind in SB3_KINDS
+
+    @property
     def policy(self) -> PolicyFormat:
         """Its policy files and env (a ValueError for calibration agents, which load none)."""
         try:
@@ -215,6 +236,8 @@ ALGOS: Mapping[str, AlgoSpec] = {
         AlgoSpec("tactgnn", FLAT, "TactGNN-inspired", _FlatBaseline("tactgnn")),
         AlgoSpec("bitouch", FLAT, "Bi-Touch-inspired", _FlatBaseline("bitouch")),
         AlgoSpec("tactile_rl", FLAT, "Tactile-RL-inspired", _FlatBaseline("tactile_rl")),
+        AlgoSpec("dqn_options", OPTION, "DQN (options)", _FlatBaseline("dqn_options")),
+        AlgoSpec("ppo_options", OPTION, "PPO (options)", _FlatBaseline("ppo_options")),
         AlgoSpec("oracle", CALIBRATION, "oracle (privileged)"),
         AlgoSpec("scripted", CALIBRATION, "scripted"),
         AlgoSpec("random", CALIBRATION, "random"),
@@ -228,6 +251,8 @@ LEARNED_ALGOS: tuple[str, ...] = tuple(n for n, s in ALGOS.items() if s.learned)
 """The trainable algos (``tdhl train --algo``)."""
 FLAT_ALGOS: tuple[str, ...] = tuple(n for n, s in ALGOS.items() if s.flat)
 """The learned algos on the flat env."""
+SB3_ALGOS: tuple[str, ...] = tuple(n for n, s in ALGOS.items() if s.sb3)
+"""The stable-baselines3 algos (flat and option-level)."""
 CALIBRATION_ALGOS: tuple[str, ...] = tuple(n for n, s in ALGOS.items() if not s.learned)
 """The untrained reference agents."""
 

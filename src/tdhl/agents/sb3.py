@@ -1,7 +1,8 @@
-"""Flat baselines from stable-baselines3 (paper §4.4, Table 1): DQN, PPO and Single-Modal RL.
+"""The stable-baselines3 baselines (paper §4.4, Table 1): DQN, PPO and Single-Modal RL on the flat
+envs, and the same DQN and PPO on the option envs (``dqn_options``, ``ppo_options``).
 
-All three act on the flat envs (``tdhl/...Flat-v0``: one step = one 100 Hz control tick), see the
-same observation ``Dict`` as TDHL-RL (Single-Modal RL: the pressure features only) and are
+The flat ones act on the flat envs (``tdhl/...Flat-v0``: one step = one 100 Hz control tick),
+see the same observation ``Dict`` as TDHL-RL (Single-Modal RL: the pressure features only) and are
 trained on the same clock (low-level steps). Observations are normalised by SB3's
 ``VecNormalize`` (running mean/std; its statistics are saved with the model).
 
@@ -14,7 +15,17 @@ trained on the same clock (low-level steps). Observations are normalised by SB3'
   ε 0.1 decaying ×0.99 (Table 1's column);
 * the SOTA-inspired agents of Table 5 (``tactgnn``, ``bitouch``, ``tactile_rl``): PPO's column
   with a taxel-graph encoder, pressure-only CNN + domain randomisation, or haptic-guidance reward
-  shaping — see :mod:`tdhl.agents.sota` for what each keeps and simplifies.
+  shaping — see :mod:`tdhl.agents.sota` for what each keeps and simplifies;
+* the paper's "standard DQN/PPO" at the option level (``level="option"``): Table 1's DQN and PPO
+  choosing among the task's options on the option env, observing what Traditional HL-RL observes
+  (the tactile features, proprioception, the estimate and the admissible options) with no LSTM
+  codes, no attention and no adaptive mechanism (the options run without the slip loop). PPO is
+  sb3-contrib's ``MaskablePPO``; DQN masks as :mod:`tdhl.agents.masking` says. Both are trained
+  and stopped on the common clock (control ticks, ``info["low_level_steps"]``), not on SB3's
+  step count (one step = one option there). SB3's step-based defaults are scaled to decisions
+  (an option episode is 2-15 decisions of ~100-400 ticks each, not ~500 one-tick steps): DQN
+  starts learning after 32 decisions (one batch) and copies its target every 100; PPO updates
+  every 64 decisions (one minibatch of 64, 10 epochs), so a 25k-tick budget still holds updates.
 
 The wrappers and hyper-parameters are the paper's; everything else is SB3's defaults, named in
 :class:`FlatBaselineConfig`.
@@ -117,7 +128,11 @@ class FlatBaselineConfig:
     """Hyper-parameters of one flat baseline (defaults: Table 1's DQN column)."""
 
     learner: str = "dqn"
-    """``dqn`` (discrete actions) or ``ppo`` (continuous)."""
+    """``dqn`` (discrete actions) or ``ppo`` (continuous; at the option level, masked
+    discrete)."""
+    level: str = "flat"
+    """``flat`` (one step = one 100 Hz tick, the flat env) or ``option`` (one step = one option,
+    the option env, with action masking)."""
     lr: float = 1e-3
     """Adam learning rate."""
     gamma: float = 0.9
@@ -161,6 +176,18 @@ class FlatBaselineConfig:
     def __post_init__(self) -> None:
         if self.learner not in ("dqn", "ppo"):
             raise ValueError(f"FlatBaselineConfig.learner must be dqn or ppo, got {self.learner!r}")
+        if self.level not in ("flat", "option"):
+            raise ValueError(f"FlatBaselineConfig.level must be flat or option, got {self.level!r}")
+        if self.level == "option" and (
+            self.extractor != "mlp"
+            or self.raw_pressure
+            or self.domain_randomization
+            or self.haptic_guidance
+        ):
+            raise ValueError(
+                "FlatBaselineConfig.level 'option' takes the plain learner only (extractor mlp, "
+                "no raw_pressure, domain_randomization or haptic_guidance)"
+            )
         if self.activation not in ("relu", "tanh"):
             raise ValueError(
                 f"FlatBaselineConfig.activation must be relu or tanh, got {self.activation!r}"
@@ -213,9 +240,25 @@ FLAT_BASELINES.update(
 """The SOTA-inspired agents of Table 5 (:mod:`tdhl.agents.sota`): Table 1's PPO learner with
 each method's central idea; the paper gives no hyper-parameters for them."""
 
+FLAT_BASELINES.update(
+    {
+        "dqn_options": replace(
+            FLAT_BASELINES["dqn"], level="option", learning_starts=32, target_update_interval=100
+        ),
+        "ppo_options": replace(_PPO, level="option", n_steps=64),
+    }
+)
+"""Standard DQN and PPO at the option level: Table 1's columns, with SB3's step counts scaled to
+decisions (see the module docstring)."""
+
 
 def flat_env_kwargs(config: FlatBaselineConfig, env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``env_kwargs`` with what ``config`` needs of the env: its modalities, the raw pressure
+    maps, and at the option level the options without the slip loop (no adaptive
+    mechanism)."""
     out = dict(env_kwargs)
+    if config.level == "option":
+        out["slip_loop"] = False
     if config.modalities is not None:
         out["modalities"] = tuple(config.modalities)
     if config.raw_pressure:
@@ -227,9 +270,11 @@ class FlatBaselineAgent:
     """A stable-baselines3 learner behind the tdhl :class:`~tdhl.agents.base.Agent` protocol.
 
     Args:
-        algo: ``dqn`` | ``ppo`` | ``single_modal`` (names the Table 1 column).
+        algo: a :data:`FLAT_BASELINES` name (``dqn`` | ``ppo`` | ``single_modal`` | ... |
+            ``dqn_options`` | ``ppo_options``).
         env: a flat tdhl env (``gymnasium.make("tdhl/GraspPlaceFlat-v0", ...)``) with the
-            config's modalities; the agent wraps it (discrete actions, normalisation) for SB3.
+            config's modalities, or an option env for ``level="option"``; the agent wraps it
+            (discrete actions or the action mask, normalisation) for SB3.
         config: hyper-parameters (default: Table 1's for ``algo``).
         seed: SB3's seed (network initialisation, exploration, env resets).
     """
@@ -248,7 +293,19 @@ class FlatBaselineAgent:
         self.seed = int(seed)
         self.env = env
         self.episodes = 0
+        self._ticks = 0
         self.model, self.vec = self._build(env)
+
+    @property
+    def option_level(self) -> bool:
+        """Whether the agent chooses options (the option env) rather than flat actions."""
+        return self.config.level == "option"
+
+    @property
+    def ticks(self) -> int:
+        """Control ticks trained so far (the common clock): SB3's step count on the flat env,
+        the options' ``low_level_steps`` summed on the option env."""
+        return self._ticks if self.option_level else int(self.model.num_timesteps)
 
     # -- construction --------------------------------------------------------------------------
     def _wrap(self, env: gym.Env[Any, Any]) -> Any:
@@ -265,8 +322,17 @@ class FlatBaselineAgent:
                 agent.episodes += 1
                 return self.env.reset(**kwargs)
 
+            def step(self, action: Any) -> Any:
+                out = self.env.step(action)
+                agent._ticks += int(out[4].get("low_level_steps", 1))
+                return out
+
         def make() -> gym.Env[Any, Any]:
             wrapped: gym.Env[Any, Any] = _Count(env)
+            if self.option_level:
+                from tdhl.agents.masking import ActionMaskObservation
+
+                return Monitor(ActionMaskObservation(wrapped))
             if self.config.domain_randomization:
                 self._randomizer = TactileDomainRandomization(wrapped, seed=self.seed)
                 wrapped = self._randomizer
@@ -278,7 +344,13 @@ class FlatBaselineAgent:
                 wrapped = HapticGuidance(wrapped)
             return wrapped
 
-        vec = VecNormalize(DummyVecEnv([make]), norm_obs=True, norm_reward=False, clip_obs=10.0)
+        from tdhl.agents.masking import MASK_KEY
+
+        venv = DummyVecEnv([make])
+        keys = [k for k in getattr(venv.observation_space, "spaces", {}) if k != MASK_KEY]
+        vec = VecNormalize(
+            venv, norm_obs=True, norm_reward=False, clip_obs=10.0, norm_obs_keys=keys or None
+        )
         vec.seed(self.seed)
         return vec
 
@@ -307,8 +379,10 @@ class FlatBaselineAgent:
         }
         model: Any
         if cfg.learner == "dqn":
-            model = DQN(
-                "MultiInputPolicy",
+            from tdhl.agents.masking import MaskedDQN, MaskedDQNPolicy
+
+            model = (MaskedDQN if self.option_level else DQN)(
+                MaskedDQNPolicy if self.option_level else "MultiInputPolicy",
                 vec,
                 buffer_size=cfg.buffer_size,
                 learning_starts=cfg.learning_starts,
@@ -321,7 +395,9 @@ class FlatBaselineAgent:
                 cfg.epsilon * cfg.epsilon_decay ** max(self.episodes - 1, 0)
             )
         else:
-            model = PPO(
+            from sb3_contrib import MaskablePPO
+
+            model = (MaskablePPO if self.option_level else PPO)(
                 "MultiInputPolicy",
                 vec,
                 n_steps=cfg.n_steps,
@@ -332,21 +408,42 @@ class FlatBaselineAgent:
 
     # -- Agent protocol ------------------------------------------------------------------------
     def learn(self, total_steps: int, callback: Any = None) -> FlatBaselineAgent:
-        """Train until ``total_steps`` control ticks in all (SB3 counts one tick per step)."""
-        remaining = int(total_steps) - int(self.model.num_timesteps)
-        if remaining > 0:
-            try:
-                self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
-            finally:
-                if self._randomizer is not None:  # leave the env nominal for evaluation
-                    self._randomizer.restore()
+        """Train until ``total_steps`` control ticks in all (:attr:`ticks`; on the flat env SB3
+        counts one tick per step, on the option env a callback stops SB3 at the budget)."""
+        try:
+            if not self.option_level:
+                remaining = int(total_steps) - int(self.model.num_timesteps)
+                if remaining > 0:
+                    self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
+                return self
+            from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+
+            agent, total = self, int(total_steps)
+
+            class _TickBudget(BaseCallback):
+                def _on_step(self) -> bool:
+                    return agent.ticks < total
+
+            if self.ticks < total:
+                stopper = _TickBudget()
+                cb = stopper if callback is None else CallbackList([stopper, callback])
+                # The budget stops it; SB3's own cap (in options) is only a ceiling: an option
+                # is at least one tick, so 2x the ticks left is never reached first.
+                ceiling = 2 * (total - self.ticks)
+                self.model.learn(ceiling, callback=cb, reset_num_timesteps=False)
+        finally:
+            if self._randomizer is not None:  # leave the env nominal for evaluation
+                self._randomizer.restore()
         return self
 
     def predict(
         self, obs: dict[str, Any], state: Any = None, deterministic: bool = True
-    ) -> tuple[NDArray[np.float32], Any]:
-        """One flat action (the env's Box action, also for DQN) for one observation."""
+    ) -> tuple[Any, Any]:
+        """One flat action (the env's Box action, also for DQN) for one observation; at the
+        option level an admissible option index, the mask read from the bound env."""
         batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
+        if self.option_level:
+            return self._predict_option(batch, deterministic), state
         norm = self.vec.normalize_obs(batch)
         action, _ = self.model.predict(norm, deterministic=deterministic)
         a = np.asarray(action).reshape(-1)
@@ -357,6 +454,21 @@ class FlatBaselineAgent:
             out[4] = _GRIPS[g]
             return out, state
         return np.clip(a.astype(np.float32), -1.0, 1.0), state
+
+    def _predict_option(self, batch: dict[str, NDArray[np.float32]], deterministic: bool) -> int:
+        from tdhl.agents.masking import MASK_KEY, admissible
+
+        n = int(self.env.action_space.n)  # type: ignore[attr-defined]
+        mask = admissible(self.env.unwrapped.action_masks(), n)  # type: ignore[attr-defined]
+        batch[MASK_KEY] = mask.astype(np.float32)[None]
+        norm = self.vec.normalize_obs(batch)
+        if self.config.learner == "dqn":
+            action, _ = self.model.predict(norm, deterministic=deterministic)
+        else:
+            action, _ = self.model.predict(
+                norm, deterministic=deterministic, action_masks=mask[None]
+            )
+        return int(np.asarray(action).reshape(-1)[0])
 
     def save(self, path: str | os.PathLike[str]) -> Path:
         """One zip: SB3's model zip, the normaliser statistics and the config, atomically."""
@@ -374,6 +486,7 @@ class FlatBaselineAgent:
             {
                 "obs_rms": self.vec.obs_rms,
                 "episodes": self.episodes,
+                "ticks": self._ticks,
                 "algo": self.algo,
                 "seed": self.seed,
                 "config": asdict(self.config),
@@ -419,6 +532,7 @@ class FlatBaselineAgent:
             raise unusable(p, FLAT_KIND, why.splitlines()[0]) from None
         agent.vec.obs_rms = meta["obs_rms"]
         agent.episodes = int(meta["episodes"])
+        agent._ticks = int(meta.get("ticks", 0))
         if config.learner == "dqn":
             cfg = config
             agent.model.exploration_schedule = lambda _p: (
@@ -454,7 +568,7 @@ def _read_flat(path: str | os.PathLike[str]) -> tuple[dict[str, bytes], dict[str
         if cfg_d.get("modalities") is not None:
             cfg_d["modalities"] = tuple(cfg_d["modalities"])
         out = {**meta, "config": FlatBaselineConfig(**cfg_d), "task": meta.get("task")}
-        int(out["seed"]), int(out["episodes"])
+        int(out["seed"]), int(out["episodes"]), int(out.get("ticks", 0))
     except (TypeError, ValueError, KeyError, AttributeError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         raise unusable(p, FLAT_KIND, f"its metadata is malformed ({msg})") from None

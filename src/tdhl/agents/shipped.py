@@ -43,6 +43,8 @@ ROWS: tuple[Row, ...] = (
     Row("PPO", "ppo"),
     Row("Single-Modal RL", "single_modal"),
     Row("Traditional HL-RL", "hlrl"),
+    Row("DQN (options)", "dqn_options"),
+    Row("PPO (options)", "ppo_options"),
     Row("TDHL-RL w/o MF", "tdhl", (("fusion", False),), "ablation"),
     Row("TDHL-RL w/o AA", "tdhl", (("adaptive", False),), "ablation"),
     Row("TDHL-RL w/o MF&AA", "tdhl", (("adaptive", False), ("fusion", False)), "ablation"),

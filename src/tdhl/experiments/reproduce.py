@@ -87,6 +87,7 @@ class Preset:
     option_overrides: tuple[tuple[str, Any], ...] = ()
     """TDHL/HL-RL config overrides applied to every such row (small batches for small budgets)."""
     flat_overrides: tuple[tuple[str, Any], ...] = ()
+    """stable-baselines3 config overrides applied to every such row, flat and option-level."""
     rows: tuple[str, ...] | None = None
     """names of the rows to run (None: every row of :data:`ROWS`)."""
     tuned: bool = False
@@ -322,7 +323,9 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                 elif row.trained:
                     spec = algo_spec(row.algo)
                     flat = spec.flat
-                    extra = preset.flat_overrides if flat else preset.option_overrides
+                    # the SB3 learners' overrides (their config fields), the TDHL ones else;
+                    # the budget is the env's: option-level SB3 rows train on option_steps.
+                    extra = preset.flat_overrides if spec.sb3 else preset.option_overrides
                     extra = tuple(kv for kv in extra if kv[0] not in spec.fixed_fields)
                     extra = tuple({**tuned.get(row.algo, {}), **dict(extra)}.items())
                     cell = TrainCell(

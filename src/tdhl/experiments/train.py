@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tdhl.agents.algos import FLAT, HIERARCHICAL, LEARNED_ALGOS, trainable_spec
+from tdhl.agents.algos import FLAT, HIERARCHICAL, LEARNED_ALGOS, OPTION, trainable_spec
 from tdhl.experiments.progress import report as report_progress
 from tdhl.util import (
     Interrupted,
@@ -147,8 +147,8 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training run; returns the summary written to ``run.json``."""
-    trainer = {HIERARCHICAL: _train_tdhl, FLAT: _train_flat}[trainable_spec(config.algo).kind]
-    return trainer(config)
+    trainer = {HIERARCHICAL: _train_tdhl, FLAT: _train_flat, OPTION: _train_flat}
+    return trainer[trainable_spec(config.algo).kind](config)
 
 
 def clean_temp_files(folder: str | os.PathLike[str]) -> list[Path]:
@@ -421,7 +421,9 @@ def read_curve(path: str | os.PathLike[str], missing_ok: bool = False) -> list[d
 
 
 def _train_flat(config: TrainConfig) -> dict[str, Any]:
-    """DQN / PPO / Single-Modal RL on the flat env (one process; ``workers`` is not used).
+    """The stable-baselines3 learners (one process; ``workers`` is not used): DQN / PPO /
+    Single-Modal RL / the SOTA-inspired rows on the flat env, ``dqn_options`` / ``ppo_options``
+    on the option env, all on the tick budget (:attr:`FlatBaselineAgent.ticks`).
     Checkpoints every :data:`FLAT_SAVE_EVERY` ticks or :data:`FLAT_SAVE_EVERY_S` seconds,
     whichever comes first; ``--resume`` reloads the model and the normaliser (DQN without its
     replay buffer, so a resumed DQN run is not bit-identical to an uninterrupted one) and
@@ -437,8 +439,8 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
     from tdhl.util import cap_threads
 
     cap_threads(1)
-    env_id = task_entry(config.task).env_id(flat=True)
     spec = trainable_spec(config.algo)
+    env_id = task_entry(config.task).env_id(flat=spec.flat)
     overrides = dict(config.agent)
     for key in ("net_arch", "modalities"):
         if overrides.get(key) is not None:
@@ -470,14 +472,15 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
         curve = read_curve(out / "curve.csv", missing_ok=True) if config.resume else []
         wall_offset = curve[-1]["wall_s"] if curve else 0.0
         writer = _tensorboard(out / "tb", purge_step=len(curve))
-        bar = _progress_bar(config, int(agent.model.num_timesteps))
+        bar = _progress_bar(config, agent.ticks)
         t0 = time.perf_counter()
-        saved = {"ticks": int(agent.model.num_timesteps), "episodes": len(curve), "at": t0}
+        saved = {"ticks": agent.ticks, "episodes": len(curve), "at": t0}
+        reported = [agent.ticks]
 
         def save() -> None:
             with _disk_full_is_clear(config, ckpt):
                 agent.save(ckpt)
-                saved.update(ticks=int(agent.model.num_timesteps), episodes=len(curve))
+                saved.update(ticks=agent.ticks, episodes=len(curve))
                 agent.save(policy_path)
                 atomic_write_text(out / "curve.csv", _csv(curve))
             saved["at"] = time.perf_counter()
@@ -501,7 +504,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
             def _on_step(self) -> bool:
                 if stop.signum is not None:  # SIGINT/SIGTERM: end learn() at this tick
                     return False
-                steps = int(self.model.num_timesteps)
+                steps = agent.ticks
                 for info in self.locals.get("infos", []):
                     if "episode" in info:
                         row = {
@@ -518,8 +521,9 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
                 due = steps - saved["ticks"] >= FLAT_SAVE_EVERY
                 if due or time.perf_counter() - saved["at"] >= FLAT_SAVE_EVERY_S:
                     save()
-                if steps % 100 == 0:
-                    report_progress(100)  # a reproduce/tune bar
+                if steps - reported[0] >= 100:
+                    report_progress(steps - reported[0])  # a reproduce/tune bar
+                    reported[0] = steps
                     if bar is not None:
                         bar.n = min(steps, config.steps)
                         bar.refresh()
@@ -553,7 +557,7 @@ def _train_flat(config: TrainConfig) -> dict[str, Any]:
             **summary_fields(),
             "progress": {
                 "episodes": len(curve),
-                "low_level_steps": int(agent.model.num_timesteps),
+                "low_level_steps": agent.ticks,
                 "updates": int(getattr(agent.model, "_n_updates", 0)),
                 "wall_s": wall_offset + time.perf_counter() - t0,
             },
