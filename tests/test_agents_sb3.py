@@ -15,6 +15,8 @@ import pytest
 import tdhl  # noqa: F401
 from tdhl.agents.sb3 import (
     FLAT_BASELINES,
+    FLAT_DECISION_TICKS,
+    ActionRepeat,
     DiscreteFlatActions,
     FlatBaselineAgent,
     FlatBaselineConfig,
@@ -44,18 +46,27 @@ def test_config_presets_follow_table_1_and_bad_values_are_named() -> None:
     assert ppo.net_arch == (256, 128) and ppo.activation == "tanh"
     assert FLAT_BASELINES["single_modal"].modalities == ("pressure",)
     with pytest.raises(ValueError, match=r"FlatBaselineConfig\.learner"):
-        FlatBaselineConfig(learner="sac")
+        FlatBaselineConfig(learner="td3")
+    with pytest.raises(ValueError, match=r"FlatBaselineConfig\.action_repeat"):
+        FlatBaselineConfig(action_repeat=0)
+    sac = FLAT_BASELINES["sac"]
+    assert (sac.learner, sac.gamma, sac.batch_size, sac.net_arch) == ("sac", 0.99, 256, (256, 256))
+    flat = [n for n, c in FLAT_BASELINES.items() if c.level == "flat"]
+    assert all(FLAT_BASELINES[n].action_repeat == FLAT_DECISION_TICKS == 5 for n in flat)
     with pytest.raises(ValueError, match=r"FlatBaselineConfig\.batch_size"):
         FlatBaselineConfig(batch_size=0)
 
 
-@pytest.mark.parametrize("algo", ["dqn", "ppo", "single_modal", "tactgnn", "bitouch", "tactile_rl"])
+@pytest.mark.parametrize(
+    "algo", ["dqn", "ppo", "single_modal", "sac", "tactgnn", "bitouch", "tactile_rl"]
+)
 def test_learn_save_load_predict_equal(algo: str, tmp_path: Path) -> None:
     cfg = replace(FLAT_BASELINES[algo], learning_starts=20, n_steps=64, batch_size=16)
     env = gym.make("tdhl/GraspPlaceFlat-v0", **flat_env_kwargs(cfg, {"disturbance": "none"}))
     try:
         agent = FlatBaselineAgent(algo, env, cfg, seed=0).learn(100)
-        assert agent.model.num_timesteps >= 100
+        # the budget is in control ticks; each decision is held for 5 of them (20 Hz)
+        assert 100 <= agent.ticks < 105 and agent.model.num_timesteps == agent.ticks // 5
         if algo == "single_modal":  # pressure features only
             assert env.observation_space["tactile"].shape[0] < 100
         path = agent.save(tmp_path / "a.zip")
@@ -68,7 +79,7 @@ def test_learn_save_load_predict_equal(algo: str, tmp_path: Path) -> None:
             a1, _ = agent.predict(obs)
             a2, _ = loaded.predict(obs)
             np.testing.assert_allclose(a1, a2)
-            if cfg.learner == "ppo":  # float16 weights: close (DQN's argmax may tie-break)
+            if cfg.learner != "dqn":  # float16 weights: close (DQN's argmax may tie-break)
                 np.testing.assert_allclose(compact.predict(obs)[0], a1, atol=2e-2)
             assert a1.shape == (5,) and np.all(np.abs(a1) <= 1.0)
             obs, *_ = env.step(a1)
@@ -105,3 +116,54 @@ def test_train_and_eval_cli_for_a_flat_baseline(tmp_path: Path) -> None:
         "--no-fusion",
     )
     assert bad.returncode == 2 and "TDHL-RL ablations" in bad.stderr
+
+
+def test_action_repeat_holds_each_decision_on_the_tick_clock() -> None:
+    env = ActionRepeat(gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none"), 5)
+    try:
+        env.reset(seed=0)
+        up = np.array([0, 0, 1, 0, -1], np.float32)
+        cell = env.unwrapped.task.cell  # type: ignore[attr-defined]
+        tcp0 = cell.robot.tcp_pose_world()[2, 3]
+        _, _, terminated, truncated, info = env.step(up)
+        assert info["low_level_steps"] == 5 and not (terminated or truncated)
+        assert cell.robot.tcp_pose_world()[2, 3] > tcp0
+        assert cell.elapsed_s == pytest.approx(0.05)
+        steps = 0
+        while not (terminated or truncated):  # the last decision stops at the episode's end
+            _, _, terminated, truncated, info = env.step(up)
+            steps += info["low_level_steps"]
+        assert 1 <= info["low_level_steps"] <= 5
+        assert (steps + 5) * 0.01 == pytest.approx(cell.elapsed_s)
+    finally:
+        env.close()
+    with pytest.raises(ValueError, match="ActionRepeat ticks"):
+        ActionRepeat(env, 0)
+
+
+def test_a_held_action_is_repeated_at_evaluation_and_renewed_after_five_ticks() -> None:
+    cfg = replace(FLAT_BASELINES["ppo"], n_steps=64, batch_size=16)
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none")
+    try:
+        agent = FlatBaselineAgent("ppo", env, cfg, seed=0)
+        obs, _ = env.reset(seed=2)
+        calls: list[int] = []
+        original = agent._predict_flat
+
+        def counted(batch: dict[str, np.ndarray], deterministic: bool) -> np.ndarray:
+            calls.append(1)
+            return original(batch, deterministic)
+
+        agent._predict_flat = counted  # type: ignore[method-assign]
+        state = None
+        held = []
+        for _ in range(11):
+            action, state = agent.predict(obs, state)
+            held.append(action)
+            obs, *_ = env.step(action)
+        assert len(calls) == 3  # ticks 0, 5 and 10
+        assert all(np.array_equal(held[i], held[0]) for i in range(5))
+        _, fresh = agent.predict(obs, None)  # a new episode (state None) decides at once
+        assert len(calls) == 4 and fresh[1] == 4
+    finally:
+        env.close()

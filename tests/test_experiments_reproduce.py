@@ -30,7 +30,14 @@ def test_plan_has_every_row_per_task_and_stable_unique_keys() -> None:
     ]
     trained = {c.key for c in cells.train}
     assert all(c.train_key in trained for c in cells.evals if c.train_key is not None)
-    assert {c.scenario for c in cells.evals} == {"default", "stress", "unseen", "wind", "slope"}
+    assert {c.scenario for c in cells.evals} == {
+        "default",
+        "stress",
+        "unseen",
+        "wind",
+        "slope",
+        "unseen_materials",
+    }
     hlrl = [dict(c.overrides) for c in cells.train if c.algo == "hlrl"]
     assert hlrl and all("feature_episodes" not in o for o in hlrl)  # HL-RL: no feature phase
     sota = {c.row for c in cells.evals if c.group == "sota"}
@@ -173,7 +180,7 @@ def test_every_policy_the_demo_needs_is_shipped_and_loads() -> None:
     from tdhl.experiments.reproduce import policies_dir
 
     needed = {c.checkpoint for c in plan(PRESETS["demo"]).evals if c.checkpoint is not None}
-    assert len(needed) == 33  # 11 trained rows x 3 tasks
+    assert len(needed) == 42  # 14 trained rows x 3 tasks
     manifest = json.loads((policies_dir() / "quick" / "MANIFEST.json").read_text())
     assert {f"quick/{p['file']}" for p in manifest["policies"]} == needed
     by_file = {p["file"]: p["cell"] for p in manifest["policies"]}

@@ -555,3 +555,35 @@ def test_degenerate_mesh_is_rejected(tmp_path: Path) -> None:
     path = _write(tmp_path, _object(body))
     with pytest.raises(CatalogError, match=_where(path) + r": object 'flat': field 'mesh'.*flat"):
         load_catalog(path)
+
+
+# --------------------------------------------------------------------------- unseen materials
+
+
+def test_unseen_materials_catalog_is_new_materials_in_training_shapes(shipped: Catalog) -> None:
+    from dataclasses import astuple
+
+    from tdhl.sim.catalog import UNSEEN_MATERIALS_TAG, unseen_materials_catalog_path
+
+    unseen = load_catalog(unseen_materials_catalog_path())
+    objects = unseen.select(UNSEEN_MATERIALS_TAG)
+    assert len(objects) == len(unseen.objects) >= 16
+    # none of its materials is in the shipped catalog: not by name, not by value
+    assert not set(unseen.materials) & set(shipped.materials)
+    shipped_values = {astuple(m)[1:] for m in shipped.materials.values()}
+    assert not {astuple(m)[1:] for m in unseen.materials.values()} & shipped_values
+    classes = Counter(o.material.material_class for o in objects)
+    assert set(classes) == {"metal", "plastic", "rubber", "wood"} and min(classes.values()) >= 3
+    train_shapes = {p.shape for o in shipped.select("train") for p in o.parts}
+    for obj in objects:
+        assert len(obj.parts) == 1 and obj.parts[0].shape in train_shapes, obj.name
+        assert obj.material.material_class in obj.tags, obj.name
+        assert 0.0 < obj.mass_kg() <= 1.0, obj.name
+        low, high = obj.aabb()
+        assert 0.02 - 1e-9 <= min(high[0] - low[0], high[1] - low[1]) <= 0.07 + 1e-9, obj.name
+    # it reaches past the training materials where touch decides (module docstring of the file)
+    train = shipped.select("train")
+    lowest_train_metal = min(o.material.effusivity for o in train if "metal" in o.tags)
+    assert min(o.material.effusivity for o in objects if "metal" in o.tags) < lowest_train_metal
+    lowest_train_plastic = min(o.material.friction for o in train if "plastic" in o.tags)
+    assert min(o.material.friction for o in objects if "plastic" in o.tags) < lowest_train_plastic

@@ -233,6 +233,7 @@ ALGOS: Mapping[str, AlgoSpec] = {
         AlgoSpec("dqn", FLAT, "DQN", _FlatBaseline("dqn")),
         AlgoSpec("ppo", FLAT, "PPO", _FlatBaseline("ppo")),
         AlgoSpec("single_modal", FLAT, "Single-Modal RL", _FlatBaseline("single_modal")),
+        AlgoSpec("sac", FLAT, "SAC", _FlatBaseline("sac")),
         AlgoSpec("tactgnn", FLAT, "TactGNN-inspired", _FlatBaseline("tactgnn")),
         AlgoSpec("bitouch", FLAT, "Bi-Touch-inspired", _FlatBaseline("bitouch")),
         AlgoSpec("tactile_rl", FLAT, "Tactile-RL-inspired", _FlatBaseline("tactile_rl")),

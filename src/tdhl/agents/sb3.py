@@ -11,6 +11,9 @@ trained on the same clock (low-level steps). Observations are normalised by SB3'
   episode;
 * PPO: the continuous [vx, vy, vz, ω_yaw, grip] action, lr 3e-4, γ 0.95, clip 0.2, minibatch 64,
   MLP 256-128 Tanh;
+* SAC (row ``sac``, not in the paper): the off-policy learner a practitioner would pick for
+  continuous control, stable-baselines3's defaults (lr 3e-4, γ 0.99, batch 256, MLP 256-256 ReLU,
+  automatic entropy) with a 100k replay and 1,000 decisions before the first update;
 * Single-Modal RL: DQN's learner on pressure-only observations, γ 0.9, batch 32, 128-64 ReLU,
   ε 0.1 decaying ×0.99 (Table 1's column);
 * the SOTA-inspired agents of Table 5 (``tactgnn``, ``bitouch``, ``tactile_rl``): PPO's column
@@ -26,6 +29,12 @@ trained on the same clock (low-level steps). Observations are normalised by SB3'
   (an option episode is 2-15 decisions of ~100-400 ticks each, not ~500 one-tick steps): DQN
   starts learning after 32 decisions (one batch) and copies its target every 100; PPO updates
   every 64 decisions (one minibatch of 64, 10 epochs), so a 25k-tick budget still holds updates.
+
+Decision rate: the flat learners decide at 20 Hz (``action_repeat`` 5: each action is held for 5
+control ticks, :class:`ActionRepeat`), the rate a practitioner would pick for a 100 Hz arm and
+the paper's controller; 100 Hz decisions make a one-second reach a 100-step credit assignment
+for Table 1's γ of 0.9-0.95. Budgets stay in control ticks (:attr:`FlatBaselineAgent.ticks`).
+Policies trained before this field existed load with ``action_repeat`` 1, as they were trained.
 
 The wrappers and hyper-parameters are the paper's; everything else is SB3's defaults, named in
 :class:`FlatBaselineConfig`.
@@ -102,6 +111,30 @@ _RESUMED_COUNTERS = (
 (the rest is rebuilt from the config: spaces, schedules, buffers)."""
 
 
+class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
+    """Hold each action for ``ticks`` control ticks (or until the episode ends): one step of the
+    wrapped env is one decision. The reward is the ticks' sum; ``info`` is the last tick's with
+    ``low_level_steps`` summed, so the common clock still counts ticks."""
+
+    def __init__(self, env: gym.Env[Any, Any], ticks: int) -> None:
+        super().__init__(env)
+        if isinstance(ticks, bool) or not isinstance(ticks, int) or ticks < 1:
+            raise ValueError(f"ActionRepeat ticks must be an integer >= 1, got {ticks!r}")
+        self.ticks = ticks
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        total = 0.0
+        used = 0
+        for _ in range(self.ticks):
+            obs, reward, terminated, truncated, info = self.env.step(action)
+            total += float(reward)
+            used += int(info.get("low_level_steps", 1))
+            if terminated or truncated:
+                break
+        info = {**info, "low_level_steps": used}
+        return obs, total, terminated, truncated, info
+
+
 class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
     """Discrete(21) → the flat env's Box action: motion k (stay, ±x, ±y, ±z at full speed) and
     grip g (open, 8 N, 25 N) for action ``3·k + g``; yaw stays fixed."""
@@ -128,11 +161,13 @@ class FlatBaselineConfig:
     """Hyper-parameters of one flat baseline (defaults: Table 1's DQN column)."""
 
     learner: str = "dqn"
-    """``dqn`` (discrete actions) or ``ppo`` (continuous; at the option level, masked
-    discrete)."""
+    """``dqn`` (discrete actions), ``ppo`` (continuous; at the option level, masked discrete) or
+    ``sac`` (continuous, flat only)."""
     level: str = "flat"
-    """``flat`` (one step = one 100 Hz tick, the flat env) or ``option`` (one step = one option,
-    the option env, with action masking)."""
+    """``flat`` (one step = ``action_repeat`` 100 Hz ticks, the flat env) or ``option`` (one step
+    = one option, the option env, with action masking)."""
+    action_repeat: int = 1
+    """flat level: control ticks each decision is held for (5: 20 Hz decisions)."""
     lr: float = 1e-3
     """Adam learning rate."""
     gamma: float = 0.9
@@ -174,25 +209,35 @@ class FlatBaselineConfig:
     """further keyword arguments for the SB3 constructor."""
 
     def __post_init__(self) -> None:
-        if self.learner not in ("dqn", "ppo"):
-            raise ValueError(f"FlatBaselineConfig.learner must be dqn or ppo, got {self.learner!r}")
+        if self.learner not in ("dqn", "ppo", "sac"):
+            raise ValueError(
+                f"FlatBaselineConfig.learner must be dqn, ppo or sac, got {self.learner!r}"
+            )
         if self.level not in ("flat", "option"):
             raise ValueError(f"FlatBaselineConfig.level must be flat or option, got {self.level!r}")
         if self.level == "option" and (
-            self.extractor != "mlp"
+            self.learner == "sac"
+            or self.action_repeat != 1
+            or self.extractor != "mlp"
             or self.raw_pressure
             or self.domain_randomization
             or self.haptic_guidance
         ):
             raise ValueError(
-                "FlatBaselineConfig.level 'option' takes the plain learner only (extractor mlp, "
-                "no raw_pressure, domain_randomization or haptic_guidance)"
+                "FlatBaselineConfig.level 'option' takes the plain dqn/ppo learner only (extractor "
+                "mlp, action_repeat 1, no raw_pressure, domain_randomization or haptic_guidance)"
             )
         if self.activation not in ("relu", "tanh"):
             raise ValueError(
                 f"FlatBaselineConfig.activation must be relu or tanh, got {self.activation!r}"
             )
-        for name in ("batch_size", "n_steps", "buffer_size", "target_update_interval"):
+        for name in (
+            "batch_size",
+            "n_steps",
+            "buffer_size",
+            "target_update_interval",
+            "action_repeat",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(
@@ -214,14 +259,32 @@ class FlatBaselineConfig:
                 raise ValueError(f"FlatBaselineConfig.{name} must be in [0, 1], got {value!r}")
 
 
+FLAT_DECISION_TICKS = 5
+"""The flat learners' action repeat: 20 Hz decisions on the 100 Hz control clock."""
+
 FLAT_BASELINES: dict[str, FlatBaselineConfig] = {
-    "dqn": FlatBaselineConfig(),
+    "dqn": FlatBaselineConfig(action_repeat=FLAT_DECISION_TICKS),
     "ppo": FlatBaselineConfig(
-        learner="ppo", lr=3e-4, gamma=0.95, batch_size=64, net_arch=(256, 128), activation="tanh"
+        learner="ppo",
+        lr=3e-4,
+        gamma=0.95,
+        batch_size=64,
+        net_arch=(256, 128),
+        activation="tanh",
+        action_repeat=FLAT_DECISION_TICKS,
     ),
-    "single_modal": FlatBaselineConfig(modalities=("pressure",)),
+    "single_modal": FlatBaselineConfig(modalities=("pressure",), action_repeat=FLAT_DECISION_TICKS),
+    "sac": FlatBaselineConfig(
+        learner="sac",
+        lr=3e-4,
+        gamma=0.99,
+        batch_size=256,
+        net_arch=(256, 256),
+        activation="relu",
+        action_repeat=FLAT_DECISION_TICKS,
+    ),
 }
-"""Table 1's columns, by ``--algo`` name."""
+"""Table 1's columns, by ``--algo`` name, and SAC (stable-baselines3's defaults)."""
 
 _PPO = FLAT_BASELINES["ppo"]
 FLAT_BASELINES.update(
@@ -243,9 +306,13 @@ each method's central idea; the paper gives no hyper-parameters for them."""
 FLAT_BASELINES.update(
     {
         "dqn_options": replace(
-            FLAT_BASELINES["dqn"], level="option", learning_starts=32, target_update_interval=100
+            FLAT_BASELINES["dqn"],
+            level="option",
+            learning_starts=32,
+            target_update_interval=100,
+            action_repeat=1,
         ),
-        "ppo_options": replace(_PPO, level="option", n_steps=64),
+        "ppo_options": replace(_PPO, level="option", n_steps=64, action_repeat=1),
     }
 )
 """Standard DQN and PPO at the option level: Table 1's columns, with SB3's step counts scaled to
@@ -305,7 +372,11 @@ class FlatBaselineAgent:
     def ticks(self) -> int:
         """Control ticks trained so far (the common clock): SB3's step count on the flat env,
         the options' ``low_level_steps`` summed on the option env."""
-        return self._ticks if self.option_level else int(self.model.num_timesteps)
+        return int(self.model.num_timesteps) if self._steps_are_ticks else self._ticks
+
+    @property
+    def _steps_are_ticks(self) -> bool:
+        return not self.option_level and self.config.action_repeat == 1
 
     # -- construction --------------------------------------------------------------------------
     def _wrap(self, env: gym.Env[Any, Any]) -> Any:
@@ -336,6 +407,8 @@ class FlatBaselineAgent:
             if self.config.domain_randomization:
                 self._randomizer = TactileDomainRandomization(wrapped, seed=self.seed)
                 wrapped = self._randomizer
+            if self.config.action_repeat > 1:
+                wrapped = ActionRepeat(wrapped, self.config.action_repeat)
             if self.config.learner == "dqn":
                 wrapped = DiscreteFlatActions(wrapped)
             # The Monitor (and so curve.csv) sees the env's own return; shaping goes outside it.
@@ -356,7 +429,7 @@ class FlatBaselineAgent:
 
     def _build(self, env: gym.Env[Any, Any]) -> tuple[Any, Any]:
         import torch
-        from stable_baselines3 import DQN, PPO
+        from stable_baselines3 import DQN, PPO, SAC
 
         cfg = self.config
         vec = self._wrap(env)
@@ -394,6 +467,14 @@ class FlatBaselineAgent:
             model.exploration_schedule = lambda _progress: (
                 cfg.epsilon * cfg.epsilon_decay ** max(self.episodes - 1, 0)
             )
+        elif cfg.learner == "sac":
+            model = SAC(
+                "MultiInputPolicy",
+                vec,
+                buffer_size=cfg.buffer_size,
+                learning_starts=cfg.learning_starts,
+                **common,
+            )
         else:
             from sb3_contrib import MaskablePPO
 
@@ -411,7 +492,7 @@ class FlatBaselineAgent:
         """Train until ``total_steps`` control ticks in all (:attr:`ticks`; on the flat env SB3
         counts one tick per step, on the option env a callback stops SB3 at the budget)."""
         try:
-            if not self.option_level:
+            if self._steps_are_ticks:
                 remaining = int(total_steps) - int(self.model.num_timesteps)
                 if remaining > 0:
                     self.model.learn(remaining, callback=callback, reset_num_timesteps=False)
@@ -427,8 +508,8 @@ class FlatBaselineAgent:
             if self.ticks < total:
                 stopper = _TickBudget()
                 cb = stopper if callback is None else CallbackList([stopper, callback])
-                # The budget stops it; SB3's own cap (in options) is only a ceiling: an option
-                # is at least one tick, so 2x the ticks left is never reached first.
+                # The budget stops it; SB3's own cap (in steps: options or held actions) is only
+                # a ceiling: a step is at least one tick, so 2x the ticks left is never reached.
                 ceiling = 2 * (total - self.ticks)
                 self.model.learn(ceiling, callback=cb, reset_num_timesteps=False)
         finally:
@@ -440,10 +521,21 @@ class FlatBaselineAgent:
         self, obs: dict[str, Any], state: Any = None, deterministic: bool = True
     ) -> tuple[Any, Any]:
         """One flat action (the env's Box action, also for DQN) for one observation; at the
-        option level an admissible option index, the mask read from the bound env."""
+        option level an admissible option index, the mask read from the bound env. With an
+        action repeat the action is held: ``state`` (None at an episode's start) carries it and
+        the ticks it is still held for."""
         batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
         if self.option_level:
             return self._predict_option(batch, deterministic), state
+        repeat = self.config.action_repeat
+        if repeat > 1 and state is not None and state[1] > 0:
+            return state[0], (state[0], state[1] - 1)
+        action = self._predict_flat(batch, deterministic)
+        return action, ((action, repeat - 1) if repeat > 1 else state)
+
+    def _predict_flat(
+        self, batch: dict[str, NDArray[np.float32]], deterministic: bool
+    ) -> NDArray[np.float32]:
         norm = self.vec.normalize_obs(batch)
         action, _ = self.model.predict(norm, deterministic=deterministic)
         a = np.asarray(action).reshape(-1)
@@ -452,8 +544,8 @@ class FlatBaselineAgent:
             out = np.zeros(TaskCell.FLAT_ACTION_DIM, dtype=np.float32)
             out[:3] = _MOTIONS[k]
             out[4] = _GRIPS[g]
-            return out, state
-        return np.clip(a.astype(np.float32), -1.0, 1.0), state
+            return out
+        return np.clip(a.astype(np.float32), -1.0, 1.0)
 
     def _predict_option(self, batch: dict[str, NDArray[np.float32]], deterministic: bool) -> int:
         from tdhl.agents.masking import MASK_KEY, admissible
@@ -532,7 +624,8 @@ class FlatBaselineAgent:
             raise unusable(p, FLAT_KIND, why.splitlines()[0]) from None
         agent.vec.obs_rms = meta["obs_rms"]
         agent.episodes = int(meta["episodes"])
-        agent._ticks = int(meta.get("ticks", 0))
+        # a file from before the tick counter: its steps were ticks (no repeat, no options)
+        agent._ticks = int(meta.get("ticks", agent.model.num_timesteps))
         if config.learner == "dqn":
             cfg = config
             agent.model.exploration_schedule = lambda _p: (
@@ -565,6 +658,7 @@ def _read_flat(path: str | os.PathLike[str]) -> tuple[dict[str, bytes], dict[str
             raise ValueError(f"unknown algo {meta['algo']!r}")
         cfg_d = dict(meta["config"])
         cfg_d["net_arch"] = tuple(cfg_d["net_arch"])
+        cfg_d.setdefault("action_repeat", 1)  # trained before the field: one tick per step
         if cfg_d.get("modalities") is not None:
             cfg_d["modalities"] = tuple(cfg_d["modalities"])
         out = {**meta, "config": FlatBaselineConfig(**cfg_d), "task": meta.get("task")}
@@ -644,7 +738,9 @@ def compact_flat_policy(src: str | os.PathLike[str], dest: str | os.PathLike[str
 
 __all__ = [
     "FLAT_BASELINES",
+    "FLAT_DECISION_TICKS",
     "FLAT_KIND",
+    "ActionRepeat",
     "DiscreteFlatActions",
     "FlatBaselineAgent",
     "FlatBaselineConfig",

@@ -42,6 +42,7 @@ ROWS: tuple[Row, ...] = (
     Row("DQN", "dqn"),
     Row("PPO", "ppo"),
     Row("Single-Modal RL", "single_modal"),
+    Row("SAC", "sac"),
     Row("Traditional HL-RL", "hlrl"),
     Row("DQN (options)", "dqn_options"),
     Row("PPO (options)", "ppo_options"),

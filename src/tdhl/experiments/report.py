@@ -292,6 +292,7 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             md += ["## Generalisation: unseen objects (GraspPlace)", "", _markdown(header, rows)]
             md += [""]
         for scenario, title in (
+            ("unseen_materials", "unseen materials (metals, plastics, rubbers, woods)"),
             ("wind", "wind 5–7 m/s, beyond training's 0–5"),
             ("slope", "every object that rests stably on a 5–15° slope is put on one"),
         ):

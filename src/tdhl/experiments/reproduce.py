@@ -82,6 +82,10 @@ class Preset:
     slope_trials: int = 0
     """GraspPlace episodes per main row with the object on a 5–15° slope in every episode that
     allows it (the default level trains on an even mix of table and slope)."""
+    unseen_materials_trials: int = 0
+    """GraspPlace episodes per main row on the objects of the unseen-materials catalog
+    (:func:`~tdhl.sim.catalog.unseen_materials_catalog_path`: materials the shipped catalog
+    does not have)."""
     timeout_s: float | None = None
     """episode time limit (None: each task's own); shorter only in the plumbing check."""
     option_overrides: tuple[tuple[str, Any], ...] = ()
@@ -136,6 +140,7 @@ PRESETS: dict[str, Preset] = {
         unseen_trials=1,
         wind_trials=1,
         slope_trials=1,
+        unseen_materials_trials=1,
         timeout_s=6.0,
         option_overrides=(("round_episodes", 2), ("batch_size", 4), ("feature_episodes", 1)),
         flat_overrides=(("learning_starts", 50), ("n_steps", 64), ("batch_size", 16)),
@@ -153,6 +158,7 @@ PRESETS: dict[str, Preset] = {
         unseen_trials=4,
         wind_trials=4,
         slope_trials=4,
+        unseen_materials_trials=4,
         option_overrides=QUICK_BATCH,
         tuned=True,
         description="every row retrained with its tuned values at one small budget (25k control "
@@ -186,6 +192,7 @@ PRESETS: dict[str, Preset] = {
         unseen_trials=2,
         wind_trials=2,
         slope_trials=2,
+        unseen_materials_trials=2,
         shipped="quick",
         description="the policies a `quick` run trained (shipped in the package) evaluated on "
         "every task and scenario, 2-3 trials per cell, and the full report, no training; its "
@@ -203,6 +210,7 @@ PRESETS: dict[str, Preset] = {
         unseen_trials=100,
         wind_trials=100,
         slope_trials=100,
+        unseen_materials_trials=100,
         option_overrides=(("feature_episodes", 5000),),
         tuned=True,
         description="the paper's protocol: 3 seeds, 5000 feature-weight episodes; many machines",
@@ -243,7 +251,7 @@ class EvalCell:
     seed: int
     """the training seed of the policy (the trials' base seed is ``eval_seed``)."""
     scenario: str
-    """``default`` | ``stress`` | ``unseen`` | ``wind`` | ``slope``."""
+    """``default`` | ``stress`` | ``unseen`` | ``wind`` | ``slope`` | ``unseen_materials``."""
     trials: int
     group: str
     timeout_s: float | None
@@ -348,6 +356,7 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                         scenarios.append(("unseen", preset.unseen_trials))
                         scenarios.append(("wind", preset.wind_trials))
                         scenarios.append(("slope", preset.slope_trials))
+                        scenarios.append(("unseen_materials", preset.unseen_materials_trials))
                 for scenario, trials in scenarios:
                     if trials < 1:
                         continue
@@ -429,6 +438,7 @@ def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
 
 def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
     from tdhl.experiments.evaluate import EvalConfig, evaluate
+    from tdhl.sim.catalog import UNSEEN_MATERIALS_TAG, unseen_materials_catalog_path
 
     done = _result_path(Path(root), cell.key)
     if done.exists():
@@ -452,6 +462,11 @@ def _run_eval_cell(cell: EvalCell, root: str) -> dict[str, Any]:
         "unseen": {"disturbance": "default", "object_set": "unseen"},
         "wind": {"disturbance": "default", "wind_m_s": WIND_GENERALISATION_M_S},
         "slope": {"disturbance": "default", "surface": "slope"},
+        "unseen_materials": {
+            "disturbance": "default",
+            "objects": str(unseen_materials_catalog_path()),
+            "object_set": UNSEEN_MATERIALS_TAG,
+        },
     }[cell.scenario]
     summary = evaluate(
         EvalConfig(

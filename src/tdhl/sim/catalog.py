@@ -610,6 +610,17 @@ def default_catalog_path() -> Path:
     return Path(__file__).resolve().parent.parent / "assets" / "objects.yaml"
 
 
+UNSEEN_MATERIALS_TAG = "unseen_materials"
+"""The tag of the objects of :func:`unseen_materials_catalog_path`'s catalog."""
+
+
+def unseen_materials_catalog_path() -> Path:
+    """Path of the generalisation catalog of materials the shipped catalog does not have
+    (``tdhl/assets/unseen_materials.yaml``: metals, plastics, rubbers and woods, in the training
+    set's shapes; the ``unseen_materials`` scenario, docs/design.md §6.2)."""
+    return default_catalog_path().with_name("unseen_materials.yaml")
+
+
 class _Context:
     """Formats error messages for one entry of one file."""
 
