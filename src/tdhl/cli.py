@@ -17,7 +17,7 @@ from typing import Any
 # Both tables import nothing heavy (the agents and task classes load on first use), so
 # `tdhl --help` stays fast; tests/test_tables.py checks it.
 from tdhl.agents.algos import ALGOS, HIERARCHICAL, LEARNED_ALGOS, algo_spec
-from tdhl.tasks.registry import TASK_NAMES
+from tdhl.tasks.registry import ALL_TASKS
 from tdhl.util import dumps_json
 
 
@@ -337,8 +337,9 @@ PRESET_NAMES = ("smoke", "demo", "quick", "ablation", "paper")
 
 
 def _task_arg(parser: argparse.ArgumentParser) -> None:
-    """``--task`` (required), one of the task registry's."""
-    parser.add_argument("--task", required=True, choices=TASK_NAMES)
+    """``--task`` (required), one of the task registry's: the paper's three, or ``lift`` (the
+    reduced task of the flat learnability check)."""
+    parser.add_argument("--task", required=True, choices=tuple(ALL_TASKS))
 
 
 def _env_args(

@@ -171,7 +171,7 @@ class FlatBaselineConfig:
     lr: float = 1e-3
     """Adam learning rate."""
     gamma: float = 0.9
-    """discount per control tick."""
+    """discount per decision (SB3 step: ``action_repeat`` control ticks, or one option)."""
     batch_size: int = 32
     """minibatch size."""
     net_arch: tuple[int, ...] = (128, 64)
@@ -185,13 +185,13 @@ class FlatBaselineConfig:
     clip: float = 0.2
     """PPO: clip range."""
     n_steps: int = 1024
-    """PPO: rollout length per update (control ticks)."""
+    """PPO: rollout length per update (decisions)."""
     buffer_size: int = 100_000
-    """DQN: replay capacity (transitions)."""
+    """DQN / SAC: replay capacity (transitions, one per decision)."""
     learning_starts: int = 1000
-    """DQN: transitions before the first update."""
+    """DQN / SAC: decisions before the first update."""
     target_update_interval: int = 1000
-    """DQN: steps between target-network copies."""
+    """DQN: decisions between target-network copies."""
     modalities: tuple[str, ...] | None = None
     """tactile modalities in the observation (None: all; Single-Modal RL: pressure only)."""
     extractor: str = "mlp"

@@ -364,7 +364,7 @@ objects:
   - {name: abs_cone_24x80,          tags: [train, plastic, cone],     shape: cone,     size: [0.024, 0.08],        material: abs}
   - {name: pp_sphere_30,            tags: [train, plastic, sphere],   shape: sphere,   size: [0.03],               material: pp}
   # =============================================================================== train: rubbers
-  - {name: nr_sphere_30,            tags: [train, rubber, sphere],   shape: sphere,   size: [0.03],              material: natural_rubber}
+  - {name: nr_sphere_30,            tags: [train, rubber, sphere, lift], shape: sphere, size: [0.03],          material: natural_rubber}
   - {name: neoprene_box_40x40x30,   tags: [train, rubber, box],      shape: box,      size: [0.04, 0.04, 0.03],  material: neoprene}
   - {name: silicone_cylinder_25x50, tags: [train, rubber, cylinder], shape: cylinder, size: [0.025, 0.05],       material: silicone}
   - {name: epdm_cone_20x70,         tags: [train, rubber, cone],     shape: cone,     size: [0.02, 0.07],        material: epdm}

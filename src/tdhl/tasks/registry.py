@@ -69,16 +69,26 @@ TASKS: Mapping[str, TaskEntry] = {
 TASK_NAMES: tuple[str, ...] = tuple(TASKS)
 """The task names, in the paper's order (basic task first)."""
 
+CHECK_TASKS: Mapping[str, TaskEntry] = {
+    t.name: t for t in (TaskEntry("lift", "tdhl.tasks.lift:LiftTask", "Lift"),)
+}
+"""Tasks that are not the paper's: the reduced task of the flat learnability check
+(:mod:`tdhl.tasks.lift`). They have env ids and train and evaluate like the others, but no
+preset, table or behaviour fingerprint runs them."""
+
+ALL_TASKS: Mapping[str, TaskEntry] = {**TASKS, **CHECK_TASKS}
+"""Every task with env ids: the paper's, then the check tasks."""
+
 
 def task_entry(name: str) -> TaskEntry:
     """The entry of task ``name``; a :class:`~tdhl.tasks.base.TaskError` (a ValueError) names
     the known ones."""
     try:
-        return TASKS[name]
+        return ALL_TASKS[name]
     except KeyError:
         from tdhl.tasks.base import TaskError
 
-        raise TaskError(f"unknown task {name!r}; known: {', '.join(TASKS)}") from None
+        raise TaskError(f"unknown task {name!r}; known: {', '.join(ALL_TASKS)}") from None
 
 
 def task_class(name: str) -> type[Task]:

@@ -174,6 +174,8 @@ class GraspPlaceTask(Task):
     skills: GraspSkills
     """The agent side: belief and option code (built once, given a new belief per episode)."""
 
+    fragile_probability: ClassVar[float] = FRAGILE_PROBABILITY
+    """Chance that a non-metal part a light grip carries is thin-walled (the hidden condition)."""
     default_timeout_s: ClassVar[float] = 4.5
     """The cell's cycle time (s): one pick-and-place at the arm's pace takes 3–3.7 s, a probe
     first ~0.3 s more; a grasp that did not lift (15 cm up and back, open, close again) ~1.6 s,
@@ -267,7 +269,7 @@ class GraspPlaceTask(Task):
         # stays solvable (an LDPE cone's flanks, 16° at μ 0.30, need a firm grip).
         lift_n = required_grip_n(spec, GraspSkills.FAST_ACCEL_M_S2)
         thin_ok = not metal and lift_n * THIN_WALL_HOLD_MARGIN <= GRASP_LEVELS_N["light"][0]
-        fragile = thin_ok and bool(rng.random() < FRAGILE_PROBABILITY)
+        fragile = thin_ok and bool(rng.random() < self.fragile_probability)
         max_force = (
             float(rng.uniform(*FRAGILE_FORCE_RANGE_N)) if fragile else spec.material.max_force_n
         )

@@ -1,0 +1,125 @@
+"""Lift: the reduced flat task of the learnability check (docs/design.md §5.7).
+
+A flat learner's 0 % on GraspPlace could be the task (a sparse reward at the end of a 4.5 s
+pick-and-place that needs the right grip for a hidden condition) or the interface (observation,
+action space, decision rate, reward plumbing). Lift keeps the interface — GraspPlace's scene,
+robot, sensors, observation ``Dict`` and flat action — and removes what makes the task hard:
+
+* one light rubber object (the catalog's ``lift`` tag: a 60 mm natural-rubber ball, 104 g, μ 0.75;
+  round, so its yaw does not matter), anywhere in GraspPlace's 20 × 20 cm pick region;
+* no disturbance (level ``none``: no wind, obstacle, slope; the sensors' clean-room noise) and no
+  hidden condition (never thin-walled);
+* success as soon as the object's bottom is 5 cm above the table (:attr:`LiftTask.GOAL_LIFT_M`)
+  with both pads touching it — within 3 s;
+* eq. 6 with the progress term only (:data:`LIFT_WEIGHTS`) and a dense progress potential
+  (the task's state reward, shaped as a practitioner would): reach
+  (the TCP's distance to the object, 0.2), both pads touching (0.2), the lift towards the goal
+  height while touched (0.6). The potential uses the simulator's state, as every task's reward
+  does; the agent observes only its sensors and the noisy estimate, as on every task.
+
+It is not one of the paper's tasks: it is absent from :data:`~tdhl.tasks.registry.TASK_NAMES`
+(no preset or table runs it) and registered as ``tdhl/LiftFlat-v0`` (and ``tdhl/Lift-v0``, whose
+options are GraspPlace's: a grasp that lifts succeeds).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar
+
+import numpy as np
+
+from tdhl.sim.scenes import TABLE_TOP_Z_M
+from tdhl.tasks.base import TaskSettings
+from tdhl.tasks.grasp_place.config import GraspPlaceConfig
+from tdhl.tasks.grasp_place.task import GraspPlaceTask, cell_touching
+from tdhl.tasks.reward import RewardWeights
+
+LIFT_WEIGHTS = RewardWeights(0.0, 0.0, 1.0, slip_penalty=0.0)
+"""eq. 6's weights on Lift: the progress term only. On GraspPlace's weights a flat episode's
+per-tick penalties outweigh the whole task reward (ω_S × at most 1): the slip penalty λ = 1/N on
+every tick of a grasp takes a scripted lift to −9 to −12 in 2 s (+0.3 to +1.1 without it), and
+the tracking term (ω_L 0.3, up to −1 a tick) outweighs the reach shaping of any one move. The
+check asks whether the learners can learn to lift at all, so the reward is the lift's progress.
+"""
+
+
+class LiftTask(GraspPlaceTask):
+    """GraspPlace reduced to reach, grasp and lift one light rubber ball (module docstring)."""
+
+    name = "lift"
+    default_object_set = "lift"
+    fragile_probability: ClassVar[float] = 0.0
+    default_timeout_s: ClassVar[float] = 3.0
+    GOAL_LIFT_M = 0.05
+    """Lift of the object's bottom above the table that ends the episode as a success (m)."""
+    REACH_SCALE_M = 0.5
+    """TCP-to-object distance at which the reach term of the potential is 0 (m; the TCP starts
+    0.36-0.44 m from the ball)."""
+    POTENTIAL_WEIGHTS: ClassVar[tuple[float, float, float]] = (0.2, 0.2, 0.6)
+    """(reach, touching, lift) shares of the progress potential."""
+
+    @property
+    def reward_weights(self) -> RewardWeights:
+        return LIFT_WEIGHTS
+
+    def __init__(
+        self, settings: TaskSettings | None = None, config: GraspPlaceConfig | None = None
+    ) -> None:
+        base = settings or TaskSettings()
+        if base.disturbance != "none":  # the reduced task has no disturbance, whatever asked
+            base = dataclasses.replace(base, disturbance="none")
+        super().__init__(base, config)
+        self._goal = False
+
+    def reset(self, seed: int, spec: Any = None) -> None:
+        self._goal = False
+        super().reset(seed, spec)
+
+    def lift_m(self) -> float:
+        """The object's bottom above the table (m, ground truth)."""
+        return self._bottom_z_m() - TABLE_TOP_Z_M
+
+    def _goal_reached(self) -> bool:
+        return self.lift_m() >= self.GOAL_LIFT_M and cell_touching(self._cell)
+
+    def _flat_potential(self) -> float:
+        if self.episode.done:
+            return 0.0
+        assert self._obj is not None
+        pos, _ = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)
+        tcp = self._cell.robot.tcp_pose_world()[:3, 3]
+        reach = 1.0 - min(float(np.linalg.norm(tcp - np.asarray(pos))) / self.REACH_SCALE_M, 1.0)
+        touching = cell_touching(self._cell)
+        lift = min(max(self.lift_m() / self.GOAL_LIFT_M, 0.0), 1.0) if touching else 0.0
+        w_reach, w_touch, w_lift = self.POTENTIAL_WEIGHTS
+        return w_reach * reach + w_touch * float(touching) + w_lift * lift
+
+    def _flat_judge(self) -> None:
+        if self._goal_reached():
+            self._goal = True
+            self._finish(None)
+
+    def _after_option(self, event: str, r_high: float) -> tuple[str, float]:
+        if not self.episode.done and self._goal_reached():
+            self._goal = True
+            self._finish(None)
+            return event, 1.0
+        return super()._after_option(event, r_high)
+
+    def _judge(self, aborted: str | None) -> dict[str, Any]:
+        info = super()._judge(aborted)
+        reasons = [] if aborted is None else [aborted]
+        if aborted is None and not self._goal:
+            reasons.append(f"lift {self.lift_m() * 1000:.0f} mm < {self.GOAL_LIFT_M * 1000:.0f}")
+        if self._cell.peak_pad_force_n >= self.condition.max_force_n:
+            reasons.append(f"crushed: peak force {self._cell.peak_pad_force_n:.1f} N")
+        info.update(
+            success=not reasons,
+            reason="; ".join(reasons) or "ok",
+            lift_m=self.lift_m(),
+        )
+        return info
+
+
+__all__ = ["LIFT_WEIGHTS", "LiftTask"]
