@@ -30,11 +30,11 @@ SEED = 7
 
 DIGESTS: dict[str, str] = {
     "tdhl/GraspPlace-v0": "cacb590b743a24c41a9d46cbdcc526b63d2cbb8606950612ce93fdc48a583785",
-    "tdhl/GraspPlaceFlat-v0": "60b29f15fd770ed0461e665ba2a81e291fb19f7b76b2dd196396641ef5e1b0ea",
+    "tdhl/GraspPlaceFlat-v0": "4f80677b1efc1a0fade6e119977042b123fce839811af2074fad3b79e298b17f",
     "tdhl/SlipperyVibration-v0": "d567b9d008b14e69478a2cfd7bdae74cadf2b5ca09006792e16422e92bc0c040",
-    "tdhl/SlipperyVibrationFlat-v0": "6d478d3c46af56c406014093e634f047432ab2152a5caa011aaefc380a7f338b",  # noqa: E501
+    "tdhl/SlipperyVibrationFlat-v0": "e9153deeb9c4a3612ffb3026e4267b9941a431fb1de7416311b8e1cfb81c89a2",  # noqa: E501
     "tdhl/PegInHole-v0": "ba1ba57cfd8131d15187a84c705ba631eb6fb34e94e9a850f343f767fe095d82",
-    "tdhl/PegInHoleFlat-v0": "8189c6fcec17d9aee0a630cc6fd09d9c7e45db8e9655f85e483a9319baf066cf",
+    "tdhl/PegInHoleFlat-v0": "89c469ea50f8b4600967deeaab645e972ad07ca850714065d2d17c24b1dfd414",
 }
 
 

@@ -348,8 +348,21 @@ class OptionEnv(_TdhlEnv):
         return self._obs(), float(terms.total), terminated, truncated, info
 
 
+FLAT_PENALTY_PERIOD_S = 1.0
+"""The flat env pays eq. 6's execution term r_L and slip penalty as rates per this period: each
+tick contributes its share dt / period. An option-level agent is charged each once per decision
+(a mean over the option's ticks, options last ~0.3-3 s); charged in full on each of a flat
+episode's hundreds of ticks they made 99 % of its return (a scripted reach-grasp-lift on
+GraspPlace: r_L −61 to −198 and slip −15 against a progress term of at most +1), so a flat
+learner's best reward was to keep still. The progress term r_S is a potential difference and
+needs no scaling."""
+
+
 class FlatEnv(_TdhlEnv):
-    """Flat env: action = [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for one 100 Hz control tick."""
+    """Flat env: action = [vx, vy, vz, ω_yaw, grip] ∈ [−1, 1]⁵ for one 100 Hz control tick.
+
+    Reward: eq. 6 with r_H = 0, the progress potential's change, and r_L and the slip penalty
+    scaled to per-second rates (:data:`FLAT_PENALTY_PERIOD_S`)."""
 
     touch_memory: ClassVar[bool] = False
 
@@ -378,7 +391,10 @@ class FlatEnv(_TdhlEnv):
         r_low, r_state = self.task.flat_tick(a.clip(-1.0, 1.0))
         weights = self.task.reward_weights
         slip = self.task.cell.frame.slip if self.task.cell.frame is not None else 0.0
-        terms = multi_level_reward(0.0, r_low, r_state, weights.slip_excess_n(float(slip)), weights)
+        # eq. 6's execution and slip terms as rates on the common clock (see the class)
+        share = self.task.cell.dt_s / FLAT_PENALTY_PERIOD_S
+        excess = weights.slip_excess_n(float(slip)) * share
+        terms = multi_level_reward(0.0, r_low * share, r_state, excess, weights)
         terminated, truncated = self._ended()
         info: dict[str, Any] = {"low_level_steps": 1}
         self._end_info(info)

@@ -36,12 +36,10 @@ from tdhl.tasks.grasp_place.task import GraspPlaceTask, cell_touching
 from tdhl.tasks.reward import RewardWeights
 
 LIFT_WEIGHTS = RewardWeights(0.0, 0.0, 1.0, slip_penalty=0.0)
-"""eq. 6's weights on Lift: the progress term only. On GraspPlace's weights a flat episode's
-per-tick penalties outweigh the whole task reward (ω_S × at most 1): the slip penalty λ = 1/N on
-every tick of a grasp takes a scripted lift to −9 to −12 in 2 s (+0.3 to +1.1 without it), and
-the tracking term (ω_L 0.3, up to −1 a tick) outweighs the reach shaping of any one move. The
-check asks whether the learners can learn to lift at all, so the reward is the lift's progress.
-"""
+"""eq. 6's weights on Lift: the progress term only. The check asks whether a flat learner can
+learn to reach, grasp and lift at all, so its reward is the lift's progress; the execution and
+slip terms (per-second rates on the paper's tasks, :data:`tdhl.envs.core.FLAT_PENALTY_PERIOD_S`)
+are what the full tasks add."""
 
 
 class LiftTask(GraspPlaceTask):
