@@ -34,7 +34,7 @@ from tdhl.agents.algos import (
 from tdhl.agents.registry import base_config, shipped_policy
 from tdhl.agents.shipped import ROWS
 from tdhl.envs.registration import ENV_IDS, TASK_ENV_NAMES
-from tdhl.tasks.registry import TASK_NAMES, TASKS, make_task, task_entry
+from tdhl.tasks.registry import CHECK_TASKS, TASK_NAMES, TASKS, make_task, task_entry
 from tdhl.tasks.scenarios import LEVELS, SCENARIOS, scenario
 
 
@@ -70,7 +70,8 @@ def test_the_cli_literals_equal_their_tables() -> None:
 def test_every_cli_choice_comes_from_a_table() -> None:
     tasks = _choices("task")
     assert set(tasks) >= {"eval", "train", "tune", "record"}
-    assert all(v == TASK_NAMES for v in tasks.values()), tasks
+    # the paper's tasks, then the check tasks (lift: the flat learnability check)
+    assert all(v == (*TASK_NAMES, *CHECK_TASKS) for v in tasks.values()), tasks
     levels = _choices("disturbance")
     assert set(levels) >= {"eval", "train", "record", "scripted"}
     assert all(v == LEVELS for v in levels.values()), levels

@@ -332,7 +332,7 @@ LIGHTINGS = ("auto", "normal", "dim", "dark")
 """The keys of ``tdhl.tasks.base.LIGHTING_FACTORS``."""
 SURFACES = ("auto", "flat", "slope")
 """``tdhl.tasks.base.SURFACES``."""
-PRESET_NAMES = ("smoke", "demo", "quick", "ablation", "paper")
+PRESET_NAMES = ("smoke", "demo", "quick", "ablation", "standard", "paper")
 """The keys of ``tdhl.experiments.reproduce.PRESETS``."""
 
 

@@ -43,6 +43,31 @@ def welch_p(a: Sequence[float], b: Sequence[float]) -> float | None:
         return float(stats.ttest_ind(x, y, equal_var=False).pvalue)
 
 
+def seed_mean_ci(values: Sequence[float]) -> tuple[float, float, float] | None:
+    """(mean, low, high) of per-seed values with a Student-t 95 % CI (None for no value; the CI
+    collapses to the mean for one)."""
+    from scipy import stats
+
+    x = np.asarray([v for v in values if math.isfinite(v)], dtype=float)
+    if x.size == 0:
+        return None
+    mean = float(x.mean())
+    if x.size < 2:
+        return mean, mean, mean
+    half = float(stats.t.ppf(0.975, x.size - 1) * x.std(ddof=1) / math.sqrt(x.size))
+    return mean, mean - half, mean + half
+
+
+def per_seed_success(summaries: Sequence[dict[str, Any]]) -> list[float]:
+    """Success % of each cell (one per training seed) of a row."""
+    out = []
+    for m in summaries:
+        succ = m["per_trial"]["success"]
+        if succ:
+            out.append(100.0 * sum(succ) / len(succ))
+    return out
+
+
 def convergence_step(curve: Sequence[dict[str, Any]], window: int = 100) -> int | None:
     """docs/design.md §5.7: the first training step after which the ``window``-episode moving
     average of episode reward stays within ±5 % for 10 consecutive points (None if it never
@@ -118,7 +143,8 @@ def _table(
     rows: Sequence[str],
 ) -> tuple[list[str], list[list[Any]]]:
     header = [
-        "algorithm", "trials", "success %", "95 % CI", "p vs TDHL-RL (success)", "time s",
+        "algorithm", "seeds", "trials", "success %", "95 % CI", "p vs TDHL-RL (success)",
+        "seed mean %", "95 % CI (seeds)", "p vs TDHL-RL (seeds)", "time s",
         "p vs TDHL-RL (time)", "energy J", "paper success %", "paper time s", "paper energy J",
     ]  # fmt: skip
     ref = grouped.get((task, scenario, "TDHL-RL"))
@@ -130,17 +156,24 @@ def _table(
             continue
         p = _pool(cells)
         paper = PAPER.get(paper_key, {}).get(name, {})
-        p_succ = p_time = None
+        seeds = per_seed_success(cells)
+        across = seed_mean_ci(seeds)
+        p_succ = p_time = p_seeds = None
         if ref_pool is not None and name != "TDHL-RL":
             p_succ = welch_p(p["succ_list"], ref_pool["succ_list"])
             p_time = welch_p(p["time_list"], ref_pool["time_list"])
+            p_seeds = welch_p(seeds, per_seed_success(ref or []))
         out.append(
             [
                 name,
+                len(cells),
                 p["n"],
                 round(p["success"], 1),
                 f"{p['ci'][0]:.1f}–{p['ci'][1]:.1f}",
                 None if p_succ is None else f"{p_succ:.3g}",
+                None if across is None else round(across[0], 1),
+                None if across is None or len(seeds) < 2 else f"{across[1]:.1f}–{across[2]:.1f}",
+                None if p_seeds is None else f"{p_seeds:.3g}",
                 round(p["time_s"], 2),
                 None if p_time is None else f"{p_time:.3g}",
                 round(p["energy_j"], 1),
@@ -180,6 +213,23 @@ def _curves(body: dict[str, Any], root: Path) -> dict[tuple[str, str], list[list
     return out
 
 
+_COLOURS = (
+    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf",
+)  # fmt: skip
+_LINESTYLES = ("-", "--", "-.", ":")
+
+
+def row_style(row: str) -> dict[str, Any]:
+    """One colour and line style per row, fixed by the row's place in the table of rows (the
+    same in every figure; 10 colours × 4 styles, so 14 rows never share both)."""
+    from tdhl.agents.shipped import ROWS
+
+    names = [r.name for r in ROWS]
+    i = names.index(row) if row in names else len(names) + sum(map(ord, row))
+    return {"color": _COLOURS[i % len(_COLOURS)], "linestyle": _LINESTYLES[(i // 10) % 4]}
+
+
 def _curve_figure(
     curves: dict[tuple[str, str], list[list[dict[str, Any]]]],
     task: str,
@@ -187,14 +237,19 @@ def _curve_figure(
     title: str,
     ylabel: str,
     window: int = 100,
+    normalise: bool = False,
 ) -> Any:
+    """Moving average of ``field`` against training ticks, one line per row (mean over seeds,
+    a 95 % band where there are several), legend outside the axes. With ``normalise`` every
+    row's mean is put on the task's common scale [0, 1]: 0 the lowest and 1 the highest moving
+    average any row reached (rows' raw returns differ by orders of magnitude)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    grid = None
+    fig, ax = plt.subplots(figsize=(8, 4))
+    lines = []
     for (t, row), runs in sorted(curves.items()):
         if t != task or not runs or not any(runs):
             continue
@@ -210,17 +265,23 @@ def _curve_figure(
             ma = np.convolve(vals, kernel, mode="full")[: len(vals)]
             ma /= np.minimum(np.arange(1, len(vals) + 1), len(kernel)) / len(kernel)
             series.append(np.interp(grid, steps, ma))
-        arr = np.array(series)
-        mean = arr.mean(axis=0)
-        ax.plot(grid, mean, label=row)
+        lines.append((row, grid, np.array(series)))
+    lo = min((float(a.mean(axis=0).min()) for _, _, a in lines), default=0.0)
+    hi = max((float(a.mean(axis=0).max()) for _, _, a in lines), default=1.0)
+    scale = (hi - lo) if normalise and hi > lo else 1.0
+    shift = lo if normalise and hi > lo else 0.0
+    for row, grid, arr in lines:
+        mean = (arr.mean(axis=0) - shift) / scale
+        style = row_style(row)
+        ax.plot(grid, mean, label=row, **style)
         if arr.shape[0] > 1:
-            half = 1.96 * arr.std(axis=0, ddof=1) / math.sqrt(arr.shape[0])
-            ax.fill_between(grid, mean - half, mean + half, alpha=0.2)
+            half = 1.96 * arr.std(axis=0, ddof=1) / math.sqrt(arr.shape[0]) / scale
+            ax.fill_between(grid, mean - half, mean + half, alpha=0.15, color=style["color"])
     ax.set_xlabel("training steps (100 Hz control ticks)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    if grid is not None:
-        ax.legend(fontsize=7)
+    if lines:
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     return fig
 
 
@@ -246,13 +307,28 @@ def _ablation_figure(pools: list[tuple[str, dict[str, Any]]], title: str) -> Any
 SOTA_ROWS = ("TDHL-RL", "TactGNN-inspired", "Bi-Touch-inspired", "Tactile-RL-inspired")
 
 
+def success_delta(a: dict[str, Any], b: dict[str, Any]) -> tuple[float, float, float] | None:
+    """Success of pool ``a`` minus pool ``b`` in points, with Newcombe's 95 % CI for a difference
+    of two proportions (from the Wilson intervals of each; method 10 of Newcombe 1998)."""
+    if not a["n"] or not b["n"]:
+        return None
+    pa, pb = a["success"] / 100.0, b["success"] / 100.0
+    (la, ua), (lb, ub) = (
+        (a["ci"][0] / 100.0, a["ci"][1] / 100.0),
+        (b["ci"][0] / 100.0, b["ci"][1] / 100.0),
+    )
+    d = pa - pb
+    low = d - math.sqrt((pa - la) ** 2 + (ub - pb) ** 2)
+    high = d + math.sqrt((ua - pa) ** 2 + (pb - lb) ** 2)
+    return 100.0 * d, 100.0 * low, 100.0 * high
+
+
 def write_report(body: dict[str, Any], root: Path) -> None:
     grouped = _group_evals(body["eval"])
     tasks = body["preset"]["tasks"]
-    main_rows = [
-        "TDHL-RL", "DQN", "PPO", "Single-Modal RL", "Traditional HL-RL", "scripted",
-        "oracle (privileged)",
-    ]  # fmt: skip
+    from tdhl.agents.shipped import ROWS
+
+    main_rows = [r.name for r in ROWS if r.group in ("main", "calibration")]
     ablation_rows = ["TDHL-RL", "TDHL-RL w/o MF", "TDHL-RL w/o AA", "TDHL-RL w/o MF&AA"]
     md = [
         "# Reproduction report",
@@ -311,14 +387,14 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             [
                 task,
                 row,
-                int(np.mean(found)) if found else None,
+                int(np.median(found)) if found else None,
                 f"{len(found)}/{len(runs)}",
                 int(np.mean(episodes)) if episodes else None,
                 round(float(np.mean(wall)), 1) if wall else None,
             ]
         )
     conv_header = [
-        "task", "algorithm", "convergence step (mean over seeds)", "seeds converged",
+        "task", "algorithm", "convergence step (median over seeds)", "seeds converged",
         "episodes", "train wall s",
     ]  # fmt: skip
     tables["convergence.csv"] = _csv_text(conv_header, conv_rows)
@@ -347,16 +423,21 @@ def write_report(body: dict[str, Any], root: Path) -> None:
             md += [f"## Table 5 analogue: SOTA-inspired agents ({sota_task})", ""]
             md += [_markdown(header, out_rows), ""]
     figures: dict[str, Any] = {}
-    if "grasp_place" in tasks:
-        figures["fig1_reward_basic.png"] = _curve_figure(
-            curves, "grasp_place", "reward", "Fig. 1 analogue: GraspPlace training",
-            "episode reward (100-episode moving average)",
+    for prefix, task in (
+        ("fig1", "grasp_place"),
+        ("fig2", next((t for t in COMPLEX if t in tasks), None)),
+    ):
+        if task is None or task not in tasks:
+            continue
+        kind = "basic" if task == "grasp_place" else "complex"
+        figures[f"{prefix}_success_{kind}.png"] = _curve_figure(
+            curves, task, "success", f"{'Fig. 1' if prefix == 'fig1' else 'Fig. 2'} analogue: "
+            f"{task} training", "training success (100-episode moving average)",
         )  # fmt: skip
-    complex_task = next((t for t in COMPLEX if t in tasks), None)
-    if complex_task is not None:
-        figures["fig2_success_complex.png"] = _curve_figure(
-            curves, complex_task, "success", f"Fig. 2 analogue: {complex_task} training",
-            "training success (100-episode moving average)",
+        figures[f"{prefix}_reward_{kind}.png"] = _curve_figure(
+            curves, task, "reward", f"{task} training: normalised return",
+            "episode return, normalised to the task's range (0 lowest, 1 highest row)",
+            normalise=True,
         )  # fmt: skip
     for fig_name, task_list, paper_key, title in (
         ("fig3_ablation_basic.png", ["grasp_place"], "ablation_basic", "Fig. 3 analogue"),
@@ -369,12 +450,18 @@ def write_report(body: dict[str, Any], root: Path) -> None:
                 pools.append((name, _pool(cells)))
         if pools:
             figures[fig_name] = _ablation_figure(pools, f"{title}: ablations")
-            header = ["algorithm", "trials", "success %", "95 % CI", "paper success %"]
-            rows = [
-                [n, p["n"], round(p["success"], 1), f"{p['ci'][0]:.1f}–{p['ci'][1]:.1f}",
-                 PAPER[paper_key].get(n, {}).get("success")]
-                for n, p in pools
-            ]  # fmt: skip
+            header = ["algorithm", "trials", "success %", "95 % CI",
+                      "Δ vs TDHL-RL (points)", "Δ 95 % CI", "paper success %"]  # fmt: skip
+            full = dict(pools).get("TDHL-RL")
+            rows = []
+            for n, p in pools:
+                delta = None if full is None or n == "TDHL-RL" else success_delta(p, full)
+                rows.append(
+                    [n, p["n"], round(p["success"], 1), f"{p['ci'][0]:.1f}–{p['ci'][1]:.1f}",
+                     None if delta is None else round(delta[0], 1),
+                     None if delta is None else f"{delta[1]:.1f}–{delta[2]:.1f}",
+                     PAPER[paper_key].get(n, {}).get("success")]
+                )  # fmt: skip
             tables[fig_name.replace(".png", ".csv")] = _csv_text(header, rows)
             md += [f"## {title}: ablations ({', '.join(task_list)})", "", _markdown(header, rows)]
             md += [""]

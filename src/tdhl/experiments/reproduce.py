@@ -100,7 +100,20 @@ class Preset:
     shipped: str | None = None
     """evaluate the policies shipped in ``tdhl/assets/policies/<shipped>/`` (written by
     ``--ship-policies`` from a run of the preset of that name) instead of training."""
+    task_steps: tuple[tuple[str, int], ...] = ()
+    """per-task training budget (control ticks) for every trained row, hierarchical and flat
+    alike; a task not named here takes ``option_steps`` / ``flat_steps``."""
+    material_randomization: bool = False
+    """train every learned row with material randomisation (the env setting of that name;
+    evaluation stays on the catalog's materials)."""
     description: str = ""
+
+    def steps_for(self, task: str, flat: bool) -> int:
+        """The training budget of a row on ``task`` (flat: a flat-env row)."""
+        per_task = dict(self.task_steps)
+        if task in per_task:
+            return int(per_task[task])
+        return self.flat_steps if flat else self.option_steps
 
     def select(self, rows: Sequence[Row]) -> list[Row]:
         """The rows of ``rows`` this preset runs."""
@@ -126,6 +139,15 @@ QUICK_BATCH = (
 QUICK_STEPS = 25_000
 """The quick preset's training budget, the same for every row (control ticks): the most that
 fits its 60 minutes on 2 cores with evaluation."""
+
+STANDARD_STEPS: dict[str, int] = {
+    "grasp_place": 800_000,
+    "slippery_vibration": 1_200_000,
+    "peg_in_hole": 600_000,
+}
+"""The standard preset's budget per task (control ticks, every row alike): the budgets at which
+the shipped TDHL-RL policies were trained or beyond (GraspPlace 801k, SlipperyVibration 605k,
+which did not converge, PegInHole 405k; BENCHMARKS.md)."""
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
@@ -198,6 +220,27 @@ PRESETS: dict[str, Preset] = {
         "every task and scenario, 2-3 trials per cell, and the full report, no training; its "
         "numbers show the pipeline, the quick run's are in BENCHMARKS.md",
     ),
+    "standard": Preset(
+        "standard",
+        tasks=TASK_NAMES,
+        seeds=(0, 1, 2),
+        option_steps=STANDARD_STEPS["grasp_place"],
+        flat_steps=STANDARD_STEPS["grasp_place"],
+        task_steps=tuple(STANDARD_STEPS.items()),
+        trials=50,
+        ablation_trials=50,
+        stress_trials=50,
+        unseen_trials=50,
+        wind_trials=50,
+        slope_trials=50,
+        unseen_materials_trials=50,
+        tuned=True,
+        material_randomization=True,
+        description="every row x 3 tasks x 3 seeds, one tick budget per task for every row "
+        "(GraspPlace 0.8M, SlipperyVibration 1.2M, PegInHole 0.6M), material randomisation in "
+        "training, 50 test trials per cell and scenario: the comparison; ~80 h on 2 cores, so "
+        "it spans sessions (resumable cells) or a Ray cluster",
+    ),
     "paper": Preset(
         "paper",
         tasks=TASK_NAMES,
@@ -232,6 +275,7 @@ class TrainCell:
     steps: int
     overrides: tuple[tuple[str, Any], ...]
     timeout_s: float | None
+    material_randomization: bool = False
 
     @property
     def key(self) -> str:
@@ -341,9 +385,10 @@ def plan(preset: Preset, rows: Sequence[Row] = ROWS) -> Plan:
                         row.algo,
                         task,
                         seed,
-                        preset.flat_steps if flat else preset.option_steps,
+                        preset.steps_for(task, flat),
                         tuple(sorted({**dict(extra), **dict(row.overrides)}.items())),
                         preset.timeout_s,
+                        preset.material_randomization,
                     )
                     out.train.append(cell)
                     train_key = cell.key
@@ -429,6 +474,7 @@ def _run_train_cell(cell: TrainCell, root: str) -> dict[str, Any]:
             agent=dict(cell.overrides),
             show_progress=False,
             timeout_s=cell.timeout_s,
+            material_randomization=cell.material_randomization,
         )
     )
     result = {"cell": asdict(cell), "key": cell.key, "summary": summary}

@@ -1,4 +1,4 @@
-"""Lift: the reduced flat task of the learnability check (docs/design.md §5.7).
+"""Lift: the reduced flat task of the learnability check (docs/design.md §5.8).
 
 A flat learner's 0 % on GraspPlace could be the task (a sparse reward at the end of a 4.5 s
 pick-and-place that needs the right grip for a hidden condition) or the interface (observation,
