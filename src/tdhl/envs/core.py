@@ -353,9 +353,9 @@ FLAT_PENALTY_PERIOD_S = 1.0
 tick contributes its share dt / period. An option-level agent is charged each once per decision
 (a mean over the option's ticks, options last ~0.3-3 s); charged in full on each of a flat
 episode's hundreds of ticks they made 99 % of its return (a scripted reach-grasp-lift on
-GraspPlace: r_L −61 to −198 and slip −15 against a progress term of at most +1), so a flat
-learner's best reward was to keep still. The progress term r_S is a potential difference and
-needs no scaling."""
+GraspPlace, ``tests/test_envs_flat_reward.py``: ω_L·r_L −18 to −48 and slip −15 over 3 s
+against ω_S·r_S of at most +0.2), so a flat learner's best reward was to keep still. The
+progress term r_S is a potential difference and needs no scaling."""
 
 
 class FlatEnv(_TdhlEnv):
