@@ -276,3 +276,14 @@ def test_every_citation_of_the_design_document_resolves() -> None:
         if OUTSIDE.search(text):
             bad.append(f"{path.name}: points at the folder beside the repository")
     assert not bad, bad
+
+
+def test_no_task_s_option_code_reads_the_simulator_or_ground_truth() -> None:
+    """The skills (each task's options and agent-side belief) act through the cell's robot,
+    controller, tactile frame and estimate: no PyBullet client, no body or contact query, no
+    ``frame.truth``, no privileged state (the tasks' judges and the oracle may; the skills not)."""
+    banned = ("client", "getBase", "getContact", "getLinkState", ".truth", "privileged", "pybullet")
+    for task in ("grasp_place", "slippery_vibration", "peg_in_hole"):
+        source = (SRC / ROOT / "tasks" / task / "skills.py").read_text()
+        found = [b for b in banned if b in source]
+        assert not found, (task, found)

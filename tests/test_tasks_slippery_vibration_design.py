@@ -183,7 +183,8 @@ def test_the_slip_loop_holds_a_melting_ball_that_a_fixed_grip_drops() -> None:
     held_on = [f for _, f in log_on if f < 100.0]  # the gripper's open command reads high
     held_off = [f for _, f in log_off if f < 100.0]
     assert any(slip > tau for slip, _ in log_on)  # the pads felt the melt
-    assert max(held_on) > 12.0 >= 9.0 == pytest.approx(min(held_on), abs=0.2)
+    assert max(held_on) > 12.0  # the loop raised the grip above its 9 N start...
+    assert min(held_on) == pytest.approx(9.0, abs=0.2)  # ...from the medium level's start
     assert max(held_off) == pytest.approx(9.0, abs=0.2)  # no loop: the grip never rose
     assert float(info_on["peak_force_n"]) < 30.0  # the cap kept it below the dent force
 
