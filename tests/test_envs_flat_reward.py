@@ -10,11 +10,11 @@ import collections
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
 import pytest
 
 import tdhl  # noqa: F401
 import tdhl.envs.core as core
+from scripted_lift import lift_action
 from tdhl.envs.core import FLAT_PENALTY_PERIOD_S
 
 
@@ -38,23 +38,10 @@ def scripted_lift_terms(seed: int) -> dict[str, Any]:
     try:
         env.reset(seed=seed)
         task = env.unwrapped.task  # type: ignore[attr-defined]
-        client = task.cell.world.client
         t, done = 0, False
         while not done and t < 300:
-            pos = np.asarray(client.getBasePositionAndOrientation(task._obj.body_id)[0])
-            tcp = task.cell.robot.tcp_pose_world()[:3, 3]
-            a = np.zeros(5, np.float32)
-            a[4] = -1.0
-            if t < 150 and np.linalg.norm((pos - tcp)[:2]) > 0.005:
-                a[:2] = np.clip((pos - tcp)[:2] * 20, -1, 1)
-                a[2] = np.clip((pos[2] + 0.08 - tcp[2]) * 10, -1, 1)
-            elif t < 150 and tcp[2] > pos[2] + 0.005:
-                a[2] = -0.3
-            else:
-                t = max(t, 150)
-                a[4], a[2] = 0.5, (0.5 if t > 200 else 0.0)
+            a, t = lift_action(task, t, grip=0.5)
             _, _, terminated, truncated, _ = env.step(a)
-            t += 1
             done = terminated or truncated
         share = task.cell.dt_s / FLAT_PENALTY_PERIOD_S
         out = dict(sums)

@@ -222,7 +222,13 @@ def test_no_upward_imports() -> None:
 
 WHOLE_PACKAGE_TESTS = {"test_fingerprint.py", "test_imports.py", "test_tables.py"}
 """Tests of the package as a whole; every other test file names the module it tests."""
-TEST_HELPERS = {"conftest.py", "cli_run.py", "fake_option_env.py", "step_calls.py"}
+TEST_HELPERS = {
+    "conftest.py",
+    "cli_run.py",
+    "fake_option_env.py",
+    "step_calls.py",
+    "scripted_lift.py",
+}
 
 
 def test_every_test_file_names_the_module_it_tests() -> None:

@@ -7,33 +7,19 @@ import numpy as np
 import pytest
 
 import tdhl  # noqa: F401
+from scripted_lift import lift_action
 from tdhl.tasks.registry import ALL_TASKS, TASK_NAMES
 
 
 def _reach_grasp_lift(env: gym.Env, seed: int, close: bool = True) -> tuple[dict, float, int]:
-    """A test-side controller that reads the simulator (never an agent): over the ball, down,
-    close, up. Returns (last info, return, ticks)."""
+    """Run :func:`scripted_lift.lift_action` for one episode: (last info, return, ticks)."""
     env.reset(seed=seed)
     task = env.unwrapped.task  # type: ignore[attr-defined]
-    client = task.cell.world.client
     total, t, ticks, done, info = 0.0, 0, 0, False, {}
     while not done:
-        pos = np.asarray(client.getBasePositionAndOrientation(task._obj.body_id)[0])
-        tcp = task.cell.robot.tcp_pose_world()[:3, 3]
-        a = np.zeros(5, np.float32)
-        a[4] = -1.0
-        if t < 150 and np.linalg.norm((pos - tcp)[:2]) > 0.005:
-            a[:2] = np.clip((pos - tcp)[:2] * 20, -1, 1)
-            a[2] = np.clip((pos[2] + 0.08 - tcp[2]) * 10, -1, 1)
-        elif t < 150 and tcp[2] > pos[2] + 0.005:
-            a[2] = -0.3
-        else:
-            t = max(t, 150)
-            a[4] = 0.2 if close else -1.0
-            a[2] = 0.5 if t > 200 else 0.0
+        a, t = lift_action(task, t, close=close)
         _, reward, terminated, truncated, info = env.step(a)
         total += float(reward)
-        t += 1
         ticks += int(info["low_level_steps"])
         done = terminated or truncated
     return info, total, ticks
