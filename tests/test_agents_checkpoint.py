@@ -224,7 +224,7 @@ def test_the_flat_loader_never_unpickles_what_sb3_would(
     assert not marker.exists()
     for key in ("num_timesteps", "_n_updates", "_n_calls", "_episode_num"):
         assert getattr(loaded.model, key) == getattr(reference, key), key
-    assert loaded.model.num_timesteps >= 40
+    assert loaded.ticks >= 40  # control ticks (SB3 counts decisions of 5 ticks)
     ours, theirs = loaded.model.policy.state_dict(), reference.policy.state_dict()
     assert ours.keys() == theirs.keys() and all(torch.equal(ours[k], theirs[k]) for k in ours)
 
