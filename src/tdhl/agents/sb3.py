@@ -370,8 +370,9 @@ class FlatBaselineAgent:
 
     @property
     def ticks(self) -> int:
-        """Control ticks trained so far (the common clock): SB3's step count on the flat env,
-        the options' ``low_level_steps`` summed on the option env."""
+        """Control ticks trained so far (the common clock): SB3's step count where a step is one
+        tick (flat, no action repeat), else the steps' ``low_level_steps`` summed (held actions,
+        options)."""
         return int(self.model.num_timesteps) if self._steps_are_ticks else self._ticks
 
     @property
@@ -489,8 +490,8 @@ class FlatBaselineAgent:
 
     # -- Agent protocol ------------------------------------------------------------------------
     def learn(self, total_steps: int, callback: Any = None) -> FlatBaselineAgent:
-        """Train until ``total_steps`` control ticks in all (:attr:`ticks`; on the flat env SB3
-        counts one tick per step, on the option env a callback stops SB3 at the budget)."""
+        """Train until ``total_steps`` control ticks in all (:attr:`ticks`; where a step is one
+        tick SB3 counts them, else a callback stops SB3 at the budget)."""
         try:
             if self._steps_are_ticks:
                 remaining = int(total_steps) - int(self.model.num_timesteps)
