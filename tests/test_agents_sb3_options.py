@@ -38,7 +38,7 @@ def test_configs_are_table_1s_learners_at_the_option_level() -> None:
         "disturbance": "none",
         "slip_loop": False,  # no adaptive mechanism, as Traditional HL-RL
     }
-    with pytest.raises(ValueError, match="level 'option' takes the plain learner"):
+    with pytest.raises(ValueError, match="level 'option' takes the plain dqn/ppo learner"):
         FlatBaselineConfig(level="option", haptic_guidance=True)
     with pytest.raises(ValueError, match=r"FlatBaselineConfig\.level"):
         FlatBaselineConfig(level="tick")
