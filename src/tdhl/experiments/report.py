@@ -265,13 +265,14 @@ def _curve_figure(
             ma = np.convolve(vals, kernel, mode="full")[: len(vals)]
             ma /= np.minimum(np.arange(1, len(vals) + 1), len(kernel)) / len(kernel)
             series.append(np.interp(grid, steps, ma))
-        lines.append((row, grid, np.array(series)))
-    lo = min((float(a.mean(axis=0).min()) for _, _, a in lines), default=0.0)
-    hi = max((float(a.mean(axis=0).max()) for _, _, a in lines), default=1.0)
+        arr = np.array(series)
+        lines.append((row, grid, arr, arr.mean(axis=0)))
+    lo = min((float(m.min()) for *_, m in lines), default=0.0)
+    hi = max((float(m.max()) for *_, m in lines), default=1.0)
     scale = (hi - lo) if normalise and hi > lo else 1.0
     shift = lo if normalise and hi > lo else 0.0
-    for row, grid, arr in lines:
-        mean = (arr.mean(axis=0) - shift) / scale
+    for row, grid, arr, raw_mean in lines:
+        mean = (raw_mean - shift) / scale
         style = row_style(row)
         ax.plot(grid, mean, label=row, **style)
         if arr.shape[0] > 1:

@@ -238,8 +238,8 @@ PRESETS: dict[str, Preset] = {
         material_randomization=True,
         description="every row x 3 tasks x 3 seeds, one tick budget per task for every row "
         "(GraspPlace 0.8M, SlipperyVibration 1.2M, PegInHole 0.6M), material randomisation in "
-        "training, 50 test trials per cell and scenario: the comparison; ~80 h on 2 cores, so "
-        "it spans sessions (resumable cells) or a Ray cluster",
+        "training, 50 test trials per cell and scenario: the comparison; an estimated 55 h or "
+        "more of training on 2 cores, so it spans sessions (resumable cells) or a Ray cluster",
     ),
     "paper": Preset(
         "paper",

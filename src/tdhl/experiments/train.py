@@ -147,7 +147,7 @@ def env_kwargs(config: TrainConfig, adaptive: bool) -> dict[str, Any]:
 
 def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) a training run; returns the summary written to ``run.json``."""
-    trainer = {HIERARCHICAL: _train_tdhl, FLAT: _train_flat, OPTION: _train_flat}
+    trainer = {HIERARCHICAL: _train_tdhl, FLAT: _train_sb3, OPTION: _train_sb3}
     return trainer[trainable_spec(config.algo).kind](config)
 
 
@@ -420,7 +420,7 @@ def read_curve(path: str | os.PathLike[str], missing_ok: bool = False) -> list[d
     return out
 
 
-def _train_flat(config: TrainConfig) -> dict[str, Any]:
+def _train_sb3(config: TrainConfig) -> dict[str, Any]:
     """The stable-baselines3 learners (one process; ``workers`` is not used): DQN / PPO /
     Single-Modal RL / the SOTA-inspired rows on the flat env, ``dqn_options`` / ``ppo_options``
     on the option env, all on the tick budget (:attr:`FlatBaselineAgent.ticks`).
