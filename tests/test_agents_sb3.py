@@ -17,6 +17,7 @@ from tdhl.agents.sb3 import (
     FLAT_BASELINES,
     FLAT_DECISION_TICKS,
     ActionRepeat,
+    GripLatch,
     DiscreteFlatActions,
     FlatBaselineAgent,
     FlatBaselineConfig,
@@ -165,5 +166,62 @@ def test_a_held_action_is_repeated_at_evaluation_and_renewed_after_five_ticks() 
         assert all(np.array_equal(held[i], held[0]) for i in range(5))
         _, fresh = agent.predict(obs, None)  # a new episode (state None) decides at once
         assert len(calls) == 4 and fresh[1] == 4
+    finally:
+        env.close()
+
+
+def test_a_latched_grip_keeps_each_open_or_close_for_its_decisions() -> None:
+    latch = GripLatch(3)
+    grips = [0.4, -1.0, -0.2, 0.9, -0.5, -0.5, -0.5, 0.3, 0.2]
+    out = [float(latch.apply(np.array([0, 0, 0, 0, g], np.float32))[4]) for g in grips]
+    # closes at once (open by default), holds 3 decisions whatever the entry says; a held close
+    # keeps the last closed value, a held open sends the entry's own value or open
+    assert out[:3] == pytest.approx([0.4, 0.4, 0.4])
+    assert out[3] == pytest.approx(0.9)  # still closed: the force follows the action
+    assert out[4:7] == pytest.approx([-0.5, -0.5, -0.5])  # opens, held open
+    assert out[7:] == pytest.approx([0.3, 0.2])
+    latch.reset()
+    assert float(latch.apply(np.array([0, 0, 0, 0, -0.3], np.float32))[4]) == pytest.approx(-0.3)
+    with pytest.raises(ValueError, match="GripLatch decisions"):
+        GripLatch(0)
+    with pytest.raises(ValueError, match="grip_hold_decisions"):
+        FlatBaselineConfig(grip_hold_decisions=-1)
+    with pytest.raises(ValueError, match="level 'option'"):
+        FlatBaselineConfig(level="option", grip_hold_decisions=2)
+
+
+def test_a_grip_hold_applies_in_training_and_at_evaluation_alike(tmp_path: Path) -> None:
+    cfg = replace(FLAT_BASELINES["ppo"], n_steps=64, batch_size=16, grip_hold_decisions=4)
+    env = gym.make("tdhl/GraspPlaceFlat-v0", disturbance="none")
+    try:
+        agent = FlatBaselineAgent("ppo", env, cfg, seed=0)
+        sent: list[float] = []
+        inner = env.unwrapped
+        step = inner.step
+
+        def spy(action: np.ndarray) -> object:
+            sent.append(float(action[4]))
+            return step(action)
+
+        inner.step = spy  # type: ignore[method-assign]
+        agent.learn(400)
+        # Training: the grip's sign changes at most once per 4 decisions (20 ticks).
+        signs = np.sign(np.maximum(np.array(sent), 0.0))
+        changes = np.flatnonzero(np.diff(signs) != 0) + 1
+        assert len(changes) >= 1 and np.all(np.diff(changes) >= 20), changes
+        agent.save(tmp_path / "p.zip")
+        back = FlatBaselineAgent.load(tmp_path / "p.zip", env)
+        assert back.config.grip_hold_decisions == 4
+        obs, _ = env.reset(seed=1)
+        state = None
+        grips = []
+        for _ in range(60):
+            action, state = back.predict(obs, state, deterministic=False)
+            grips.append(float(action[4]) > 0)
+            obs, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                break
+        flips = np.flatnonzero(np.diff(np.array(grips, dtype=int)) != 0) + 1
+        assert np.all(np.diff(flips) >= 20), flips
     finally:
         env.close()

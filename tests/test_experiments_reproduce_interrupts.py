@@ -48,7 +48,16 @@ def _stop_group(proc: subprocess.Popen[str], sig: int, to_group: bool = True) ->
         os.killpg(proc.pid, sig)
     else:
         proc.send_signal(sig)
-    rc = proc.wait(timeout=30)
+    try:
+        rc = proc.wait(timeout=30)
+    except subprocess.TimeoutExpired:  # say where it is stuck: every thread's stack
+        os.kill(proc.pid, signal.SIGUSR1)
+        time.sleep(2.0)
+        os.killpg(proc.pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=30)
+        raise AssertionError(
+            f"still running 30 s after the signal; stderr:\n{err[-8000:]}"
+        ) from None
     while _group_alive(proc.pid) and time.monotonic() - t0 < 30:
         time.sleep(0.05)
     return rc, time.monotonic() - t0

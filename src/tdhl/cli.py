@@ -7,12 +7,14 @@ progress go to stderr.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
 import os
 import signal
 import sys
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NoReturn
 
 # Both tables import nothing heavy (the agents and task classes load on first use), so
 # `tdhl --help` stays fast; tests/test_tables.py checks it.
@@ -646,5 +648,44 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
 
 
+EXIT_HOOKS_TIMEOUT_S = 5.0
+"""How long a run stopped by a signal gives the interpreter's exit hooks before it leaves."""
+
+
+def run() -> NoReturn:
+    """The ``tdhl`` command: :func:`main`, then exit with its status. A run stopped by
+    SIGINT/SIGTERM has already stopped its workers, kept its finished work and said so; it then
+    runs the exit hooks (multiprocessing's clean-up of queues and semaphores) for at most
+    :data:`EXIT_HOOKS_TIMEOUT_S` and leaves (``os._exit``): the hooks join pool threads and
+    processes without a time limit, and one waiting on a worker the signal stopped mid-message
+    would keep a stopped run alive. ``kill -USR1 PID`` prints every thread's stack on stderr (a
+    run that seems stuck can say where)."""
+    import faulthandler
+
+    with contextlib.suppress(AttributeError, ValueError, io.UnsupportedOperation):
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    code = main()
+    if code in (128 + signal.SIGINT, 128 + signal.SIGTERM):
+        _leave(code)
+    sys.exit(code)
+
+
+def _leave(code: int) -> NoReturn:
+    """Run the atexit hooks in a helper thread for at most :data:`EXIT_HOOKS_TIMEOUT_S`, flush
+    stdout/stderr and end the process with ``code``."""
+    import atexit
+    import threading
+
+    hooks = getattr(atexit, "_run_exitfuncs", None)
+    if hooks is not None:
+        helper = threading.Thread(target=hooks, name="tdhl-exit-hooks", daemon=True)
+        helper.start()
+        helper.join(timeout=EXIT_HOOKS_TIMEOUT_S)
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    run()

@@ -135,6 +135,56 @@ class ActionRepeat(gym.Wrapper[Any, Any, Any, Any]):
         return obs, total, terminated, truncated, info
 
 
+class GripLatch:
+    """Hold the grip entry's open/closed state for ``decisions`` decisions after each change.
+
+    Exploration noise on a continuous grip entry flips the hand open/closed every decision
+    (50 ms at 20 Hz) while the fingers need 0.1-0.6 s to close on an object, so a random policy
+    almost never holds an object. Latched, every close lasts long enough to grasp; the force of a
+    closed grip still follows the action (a held close uses the last closed value). The state is
+    one episode's: :meth:`reset` at its start."""
+
+    def __init__(self, decisions: int) -> None:
+        if isinstance(decisions, bool) or not isinstance(decisions, int) or decisions < 1:
+            raise ValueError(f"GripLatch decisions must be an integer >= 1, got {decisions!r}")
+        self.decisions = decisions
+        self.reset()
+
+    def reset(self) -> None:
+        self.closed = False
+        self.left = 0
+        self._closed_value = 0.0
+
+    def apply(self, action: Any) -> NDArray[np.float32]:
+        """The action to send: ``action`` with its grip entry latched."""
+        a = np.array(action, dtype=np.float32, copy=True).reshape(-1)
+        want_closed = bool(a[4] > 0)
+        if want_closed != self.closed and self.left == 0:
+            self.closed, self.left = want_closed, self.decisions - 1
+        else:
+            self.left = max(self.left - 1, 0)
+        if self.closed and want_closed:
+            self._closed_value = float(a[4])
+        a[4] = self._closed_value if self.closed else min(float(a[4]), 0.0)
+        return a
+
+
+class GripHold(gym.ActionWrapper[Any, Any, Any]):
+    """:class:`GripLatch` as a wrapper: one step is one decision (put it outside
+    :class:`ActionRepeat`)."""
+
+    def __init__(self, env: gym.Env[Any, Any], decisions: int) -> None:
+        super().__init__(env)
+        self.latch = GripLatch(decisions)
+
+    def reset(self, **kwargs: Any) -> Any:
+        self.latch.reset()
+        return self.env.reset(**kwargs)
+
+    def action(self, action: Any) -> NDArray[np.float32]:
+        return self.latch.apply(action)
+
+
 class DiscreteFlatActions(gym.ActionWrapper[Any, int, NDArray[np.float32]]):
     """Discrete(21) → the flat env's Box action: motion k (stay, ±x, ±y, ±z at full speed) and
     grip g (open, 8 N, 25 N) for action ``3·k + g``; yaw stays fixed."""
@@ -168,6 +218,9 @@ class FlatBaselineConfig:
     = one option, the option env, with action masking)."""
     action_repeat: int = 1
     """flat level: control ticks each decision is held for (5: 20 Hz decisions)."""
+    grip_hold_decisions: int = 0
+    """flat level: after the grip opens or closes it stays so for this many decisions
+    (:class:`GripLatch`; 0: off, as every policy trained before the field)."""
     lr: float = 1e-3
     """Adam learning rate."""
     gamma: float = 0.9
@@ -218,6 +271,7 @@ class FlatBaselineConfig:
         if self.level == "option" and (
             self.learner == "sac"
             or self.action_repeat != 1
+            or self.grip_hold_decisions != 0
             or self.extractor != "mlp"
             or self.raw_pressure
             or self.domain_randomization
@@ -225,7 +279,8 @@ class FlatBaselineConfig:
         ):
             raise ValueError(
                 "FlatBaselineConfig.level 'option' takes the plain dqn/ppo learner only (extractor "
-                "mlp, action_repeat 1, no raw_pressure, domain_randomization or haptic_guidance)"
+                "mlp, action_repeat 1, grip_hold_decisions 0, no raw_pressure, domain_randomization or "
+                "haptic_guidance)"
             )
         if self.activation not in ("relu", "tanh"):
             raise ValueError(
@@ -243,6 +298,11 @@ class FlatBaselineConfig:
                 raise ValueError(
                     f"FlatBaselineConfig.{name} must be an integer >= 1, got {value!r}"
                 )
+        hold = self.grip_hold_decisions
+        if isinstance(hold, bool) or not isinstance(hold, int) or hold < 0:
+            raise ValueError(
+                f"FlatBaselineConfig.grip_hold_decisions must be an integer >= 0, got {hold!r}"
+            )
         if self.extractor not in ("mlp", "taxel_gnn", "pressure_cnn"):
             raise ValueError(
                 "FlatBaselineConfig.extractor must be mlp, taxel_gnn or pressure_cnn, "
@@ -410,6 +470,8 @@ class FlatBaselineAgent:
                 wrapped = self._randomizer
             if self.config.action_repeat > 1:
                 wrapped = ActionRepeat(wrapped, self.config.action_repeat)
+            if self.config.grip_hold_decisions > 0:
+                wrapped = GripHold(wrapped, self.config.grip_hold_decisions)
             if self.config.learner == "dqn":
                 wrapped = DiscreteFlatActions(wrapped)
             # The Monitor (and so curve.csv) sees the env's own return; shaping goes outside it.
@@ -523,16 +585,22 @@ class FlatBaselineAgent:
     ) -> tuple[Any, Any]:
         """One flat action (the env's Box action, also for DQN) for one observation; at the
         option level an admissible option index, the mask read from the bound env. With an
-        action repeat the action is held: ``state`` (None at an episode's start) carries it and
-        the ticks it is still held for."""
+        action repeat the action is held, with a grip hold the grip is latched as in training:
+        ``state`` (None at an episode's start) carries the action, the ticks it is still held
+        for and the episode's :class:`GripLatch`."""
         batch = {k: np.asarray(v, dtype=np.float32)[None] for k, v in obs.items()}
         if self.option_level:
             return self._predict_option(batch, deterministic), state
-        repeat = self.config.action_repeat
-        if repeat > 1 and state is not None and state[1] > 0:
-            return state[0], (state[0], state[1] - 1)
+        repeat, hold = self.config.action_repeat, self.config.grip_hold_decisions
+        if repeat == 1 and hold == 0:
+            return self._predict_flat(batch, deterministic), state
+        if state is not None and state[1] > 0:
+            return state[0], (state[0], state[1] - 1, state[2])
+        latch = state[2] if state is not None else (GripLatch(hold) if hold else None)
         action = self._predict_flat(batch, deterministic)
-        return action, ((action, repeat - 1) if repeat > 1 else state)
+        if latch is not None:
+            action = latch.apply(action)
+        return action, (action, repeat - 1, latch)
 
     def _predict_flat(
         self, batch: dict[str, NDArray[np.float32]], deterministic: bool
@@ -742,6 +810,8 @@ __all__ = [
     "FLAT_DECISION_TICKS",
     "FLAT_KIND",
     "ActionRepeat",
+    "GripHold",
+    "GripLatch",
     "DiscreteFlatActions",
     "FlatBaselineAgent",
     "FlatBaselineConfig",
