@@ -17,10 +17,10 @@ from tdhl.agents.sb3 import (
     FLAT_BASELINES,
     FLAT_DECISION_TICKS,
     ActionRepeat,
-    GripLatch,
     DiscreteFlatActions,
     FlatBaselineAgent,
     FlatBaselineConfig,
+    GripLatch,
     compact_flat_policy,
     flat_env_kwargs,
 )

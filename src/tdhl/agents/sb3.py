@@ -279,8 +279,8 @@ class FlatBaselineConfig:
         ):
             raise ValueError(
                 "FlatBaselineConfig.level 'option' takes the plain dqn/ppo learner only (extractor "
-                "mlp, action_repeat 1, grip_hold_decisions 0, no raw_pressure, domain_randomization or "
-                "haptic_guidance)"
+                "mlp, action_repeat 1, grip_hold_decisions 0, no raw_pressure, "
+                "domain_randomization or haptic_guidance)"
             )
         if self.activation not in ("relu", "tanh"):
             raise ValueError(
@@ -810,11 +810,11 @@ __all__ = [
     "FLAT_DECISION_TICKS",
     "FLAT_KIND",
     "ActionRepeat",
-    "GripHold",
-    "GripLatch",
     "DiscreteFlatActions",
     "FlatBaselineAgent",
     "FlatBaselineConfig",
+    "GripHold",
+    "GripLatch",
     "compact_flat_policy",
     "flat_env_kwargs",
 ]
