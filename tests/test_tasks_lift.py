@@ -68,3 +68,21 @@ def test_both_env_ids_build(flat: bool) -> None:
         assert env.observation_space.contains(obs)
     finally:
         env.close()
+
+
+def test_a_crush_ends_the_episode_as_a_failure_said_once() -> None:
+    import dataclasses
+
+    env = gym.make("tdhl/LiftFlat-v0")
+    try:
+        env.reset(seed=0)
+        task = env.unwrapped.task  # type: ignore[attr-defined]
+        task.condition = dataclasses.replace(task.condition, max_force_n=6.0)
+        t, done, info = 0, False, {}
+        while not done:
+            a, t = lift_action(task, t, grip=1.0)  # the firmest grip: far above 6 N
+            _, _, terminated, truncated, info = env.step(a)
+            done = terminated or truncated
+        assert not info["success"] and info["reason"].count("crushed") == 1, info["reason"]
+    finally:
+        env.close()

@@ -110,7 +110,8 @@ class LiftTask(GraspPlaceTask):
         reasons = [] if aborted is None else [aborted]
         if aborted is None and not self._goal:
             reasons.append(f"lift {self.lift_m() * 1000:.0f} mm < {self.GOAL_LIFT_M * 1000:.0f}")
-        if self._cell.peak_pad_force_n >= self.condition.max_force_n:
+        crushed = self._cell.peak_pad_force_n >= self.condition.max_force_n
+        if crushed and not (aborted or "").startswith("crushed"):  # an abort already says so
             reasons.append(f"crushed: peak force {self._cell.peak_pad_force_n:.1f} N")
         info.update(
             success=not reasons,
