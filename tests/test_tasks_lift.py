@@ -66,6 +66,17 @@ def test_both_env_ids_build(flat: bool) -> None:
     try:
         obs, _ = env.reset(seed=2)
         assert env.observation_space.contains(obs)
+        inner = env.unwrapped
+        assert inner.task.spec.name == "nr_sphere_30"  # type: ignore[attr-defined]
+        if flat:
+            action = np.zeros(5, np.float32)
+        else:
+            mask = inner.action_masks()  # type: ignore[attr-defined]
+            assert mask.any()
+            action = int(np.flatnonzero(mask)[0])
+        obs, reward, _, _, info = env.step(action)
+        assert env.observation_space.contains(obs) and np.isfinite(reward)
+        assert info["low_level_steps"] == 1 if flat else info["low_level_steps"] >= 1
     finally:
         env.close()
 
