@@ -246,3 +246,34 @@ def test_read_curve_types_rows_and_names_bad_files(tmp_path: Path) -> None:
     path.write_text(_csv(rows) + "3,x,1.0,0.0,0\n")
     with pytest.raises(ValueError, match="line 4"):
         read_curve(path)
+
+
+def test_a_runs_workers_key_cells_by_the_parents_code_version() -> None:
+    """A worker pinned to its parent's version computes the parent's keys, whatever the source
+    on disk says by then (an edit during a run once sent an eval cell to a train cell under
+    another key)."""
+    import subprocess
+    import sys
+
+    from tdhl import provenance
+    from tdhl.experiments import reproduce as rp
+
+    cell = rp.plan(rp.PRESETS["smoke"]).train[0]
+    own = cell.key
+    try:
+        provenance.pin_code_version("0123456789abcdef")
+        assert provenance.code_version() == "0123456789abcdef"
+        assert cell.key != own
+    finally:
+        provenance.pin_code_version(None)
+    assert cell.key == own
+    # the Ray task wrapper and the pool's initializer pin what the parent passes them
+    seen = rp._call_pinned("fedcba9876543210", lambda c, r: {"v": provenance.code_version()}, 0, "")
+    assert seen == {"v": "fedcba9876543210"}
+    provenance.pin_code_version(None)
+    code = (
+        "from tdhl.experiments import reproduce as rp; from tdhl import provenance; "
+        "rp._init_cell_worker(None, 'fedcba9876543210'); print(provenance.code_version())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "fedcba9876543210"

@@ -39,11 +39,26 @@ def _digest(path: str, size: int, mtime_ns: int) -> str:
     return h.hexdigest()[:16]
 
 
-@functools.cache
+_PINNED: list[str | None] = [None]
+
+
+def pin_code_version(version: str | None) -> None:
+    """Make :func:`code_version` return ``version`` in this process (None: compute it again).
+    A run's worker processes are pinned to their parent's version, so that every cell of one
+    run has its keys from one version even if the source changes on disk while it runs (a
+    worker's own digest would then differ and look for its train cell under another key)."""
+    _PINNED[0] = version
+
+
 def code_version() -> str:
     """A digest of the package's code and assets (source files, catalog, URDF, meshes,
     sensor calibration tables; not the shipped policies): any edit to what the program does
-    changes it. Computed once per process (~10 ms)."""
+    changes it. Computed once per process (~10 ms), unless pinned (:func:`pin_code_version`)."""
+    return _PINNED[0] or _computed_code_version()
+
+
+@functools.cache
+def _computed_code_version() -> str:
     h = hashlib.sha256()
     for root, dirs, files in os.walk(_PACKAGE_ROOT):
         dirs[:] = sorted(d for d in dirs if d not in _SKIPPED_DIRS)

@@ -48,7 +48,7 @@ from tdhl.agents.shipped import policies_dir as policies_dir
 from tdhl.agents.shipped import row_slug as row_slug
 from tdhl.agents.shipped import shipped_name as shipped_name
 from tdhl.experiments import progress as prog
-from tdhl.provenance import code_version, file_digest
+from tdhl.provenance import code_version, file_digest, pin_code_version
 from tdhl.tasks.registry import TASK_NAMES
 from tdhl.util import (
     Interrupted,
@@ -581,7 +581,10 @@ def _run_all(
             ctx = mp.get_context("spawn")
             channel = ctx.Queue()
             pool = ProcessPoolExecutor(
-                workers, mp_context=ctx, initializer=prog.init_worker, initargs=(channel,)
+                workers,
+                mp_context=ctx,
+                initializer=_init_cell_worker,
+                initargs=(channel, code_version()),
             )
             try:
                 with spawning_workers():  # ProcessPoolExecutor spawns on submit
@@ -615,6 +618,21 @@ def _run_all(
             interrupt_signum(exc),
         ) from None
     return [r for r in results if r is not None]
+
+
+def _init_cell_worker(channel: Any, version: str) -> None:
+    """A cell worker: :func:`~tdhl.experiments.progress.init_worker`, with the parent's code
+    version pinned (:func:`~tdhl.provenance.pin_code_version`)."""
+    pin_code_version(version)
+    prog.init_worker(channel)
+
+
+def _call_pinned(
+    version: str, fn: Callable[[Any, str], dict[str, Any]], cell: Any, root: str
+) -> dict[str, Any]:
+    """``fn(cell, root)`` with the driver's code version pinned (a Ray task)."""
+    pin_code_version(version)
+    return fn(cell, root)
 
 
 def _kill_pool(pool: ProcessPoolExecutor) -> None:
@@ -655,8 +673,9 @@ def _run_all_ray(
             results[i] = fn(c, root)
         else:
             todo.append(i)
-    remote = ray.remote(num_cpus=1)(fn)
-    pending = {remote.remote(cells[i], root): i for i in todo}
+    remote = ray.remote(num_cpus=1)(_call_pinned)
+    version = code_version()
+    pending = {remote.remote(version, fn, cells[i], root): i for i in todo}
     try:
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
