@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -11,13 +13,18 @@ from scripted_lift import lift_action
 from tdhl.tasks.registry import ALL_TASKS, TASK_NAMES
 
 
-def _reach_grasp_lift(env: gym.Env, seed: int, close: bool = True) -> tuple[dict, float, int]:
-    """Run :func:`scripted_lift.lift_action` for one episode: (last info, return, ticks)."""
+def _reach_grasp_lift(
+    env: gym.Env, seed: int, close: bool = True, grip: float = 0.2, setup: Any = None
+) -> tuple[dict, float, int]:
+    """Run :func:`scripted_lift.lift_action` for one episode (``setup(task)`` after the reset):
+    (last info, return, ticks)."""
     env.reset(seed=seed)
     task = env.unwrapped.task  # type: ignore[attr-defined]
+    if setup is not None:
+        setup(task)
     total, t, ticks, done, info = 0.0, 0, 0, False, {}
     while not done:
-        a, t = lift_action(task, t, close=close)
+        a, t = lift_action(task, t, close=close, grip=grip)
         _, reward, terminated, truncated, info = env.step(a)
         total += float(reward)
         ticks += int(info["low_level_steps"])
@@ -84,16 +91,12 @@ def test_both_env_ids_build(flat: bool) -> None:
 def test_a_crush_ends_the_episode_as_a_failure_said_once() -> None:
     import dataclasses
 
-    env = gym.make("tdhl/LiftFlat-v0")
-    try:
-        env.reset(seed=0)
-        task = env.unwrapped.task  # type: ignore[attr-defined]
+    def fragile(task: Any) -> None:
         task.condition = dataclasses.replace(task.condition, max_force_n=6.0)
-        t, done, info = 0, False, {}
-        while not done:
-            a, t = lift_action(task, t, grip=1.0)  # the firmest grip: far above 6 N
-            _, _, terminated, truncated, info = env.step(a)
-            done = terminated or truncated
+
+    env = gym.make("tdhl/LiftFlat-v0")
+    try:  # the firmest grip: far above 6 N
+        info, _, _ = _reach_grasp_lift(env, seed=0, grip=1.0, setup=fragile)
         assert not info["success"] and info["reason"].count("crushed") == 1, info["reason"]
     finally:
         env.close()
