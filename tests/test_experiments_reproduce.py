@@ -277,3 +277,32 @@ def test_a_runs_workers_key_cells_by_the_parents_code_version() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "fedcba9876543210"
+
+
+def test_retuning_one_row_changes_only_that_rows_train_cells(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tdhl import provenance
+    from tdhl.experiments import reproduce as rp
+
+    # the tuned-values file is not part of the code version ...
+    pkg = tmp_path / "pkg"
+    (pkg / "assets").mkdir(parents=True)
+    (pkg / "a.py").write_text("x = 1\n")
+    (pkg / "assets" / "tuned.yaml").write_text("ppo: {lr: 0.001}\n")
+    monkeypatch.setattr(provenance, "_PACKAGE_ROOT", pkg)
+    digest = provenance._computed_code_version.__wrapped__
+    before = digest()
+    (pkg / "assets" / "tuned.yaml").write_text("ppo: {lr: 0.0005}\n")
+    assert digest() == before
+    (pkg / "a.py").write_text("x = 2\n")
+    assert digest() != before
+    monkeypatch.undo()
+    # ... because each train cell's config carries its row's tuned values
+    tuned = rp.load_tuned()
+    keys = {(c.algo, c.task): c.key for c in rp.plan(rp.PRESETS["quick"]).train}
+    retuned = {**tuned, "ppo": {**tuned.get("ppo", {}), "lr": 1.234e-4}}
+    monkeypatch.setattr(rp, "load_tuned", lambda path=None: retuned)
+    after = {(c.algo, c.task): c.key for c in rp.plan(rp.PRESETS["quick"]).train}
+    changed = {k for k in keys if keys[k] != after[k]}
+    assert changed and {algo for algo, _ in changed} == {"ppo"}, changed

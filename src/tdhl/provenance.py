@@ -16,6 +16,10 @@ _SKIPPED_DIRS = frozenset({"__pycache__", "policies"})
 """Not part of the code version: byte-code caches, and the shipped policies (a cell that reads
 one keys it by its own content, :func:`file_digest`)."""
 _SUFFIXES = frozenset({".py", ".yaml", ".yml", ".urdf", ".obj", ".npz"})
+_SKIPPED_FILES = frozenset({"assets/tuned.yaml"})
+"""Not part of the code version: the tuned values, which :func:`tdhl.experiments.reproduce.plan`
+writes into each train cell's own config (so its key has them): re-tuning one row changes that
+row's cells only."""
 
 
 def file_digest(path: str | os.PathLike[str]) -> str:
@@ -52,8 +56,9 @@ def pin_code_version(version: str | None) -> None:
 
 def code_version() -> str:
     """A digest of the package's code and assets (source files, catalog, URDF, meshes,
-    sensor calibration tables; not the shipped policies): any edit to what the program does
-    changes it. Computed once per process (~10 ms), unless pinned (:func:`pin_code_version`)."""
+    sensor calibration tables; not the shipped policies nor the tuned values): any edit to
+    what the program does changes it. Computed once per process (~10 ms), unless pinned
+    (:func:`pin_code_version`)."""
     return _PINNED[0] or _computed_code_version()
 
 
@@ -64,9 +69,10 @@ def _computed_code_version() -> str:
         dirs[:] = sorted(d for d in dirs if d not in _SKIPPED_DIRS)
         for name in sorted(files):
             path = Path(root) / name
-            if path.suffix not in _SUFFIXES:
+            rel = path.relative_to(_PACKAGE_ROOT).as_posix()
+            if path.suffix not in _SUFFIXES or rel in _SKIPPED_FILES:
                 continue
-            h.update(path.relative_to(_PACKAGE_ROOT).as_posix().encode())
+            h.update(rel.encode())
             h.update(b"\0")
             h.update(path.read_bytes())
             h.update(b"\0")

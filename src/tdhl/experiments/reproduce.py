@@ -5,8 +5,9 @@ The grid is a list of *cells*. A train cell runs ``tdhl train`` for one algorith
 and seed; an eval cell runs ``tdhl eval`` on one scenario (default disturbances, the stress test,
 unseen objects) with the policy of its train cell (or a calibration agent). Every cell lives in
 ``OUT/cells/<key>/`` where ``key`` is a hash of everything its result depends on — the cell's
-whole config, the package's code version (:func:`tdhl.provenance.code_version`: the source, the
-catalog, the tuned values) and the content of a shipped policy it reads — and is finished once
+whole config (a train cell's has its row's tuned values), the package's code version
+(:func:`tdhl.provenance.code_version`: the source, the catalog) and the content of a shipped
+policy it reads — and is finished once
 its ``result.json`` exists (written atomically). Running the same command again therefore skips
 finished cells (the report says how many were reused), an interrupted train cell resumes from
 its checkpoint, and a changed policy file or code is never served from an old cell.
