@@ -182,6 +182,19 @@ def mean_ci95(values: Sequence[float]) -> tuple[float, float]:
     return (float(arr.mean()), half)
 
 
+def failure_kind(reason: Any) -> str:
+    """The kind of an episode's failure reason, its details dropped: the first of its
+    ``;``-separated reasons, up to a ``:`` or to its first number (``"crushed: 87.3 N >= 7.2
+    N"`` → ``crushed``, ``"insertion depth -5.6 mm"`` → ``insertion depth``)."""
+    first = str(reason).split(";")[0].split(":")[0]
+    words = []
+    for word in first.split():
+        if word.lstrip("+-<>=").replace(".", "", 1)[:1].isdigit():
+            break
+        words.append(word)
+    return " ".join(words) or first.strip() or "?"
+
+
 def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) -> dict[str, Any]:
     """The docs/design.md §4.5 summary: success rate with its Wilson CI, means with 95 % CIs."""
     n = len(records)
@@ -206,11 +219,7 @@ def summarise(config: EvalConfig, records: list[dict[str, Any]], wall_s: float) 
     succ_times = [float(r["time_s"]) for r in records if r.get("success") and "time_s" in r]
     out["mean_time_success_s"] = mean_ci95(succ_times)[0] if succ_times else None
     # Grouped by kind ("crushed", "timeout", ...): the details (forces) go with the records.
-    failures = Counter(
-        str(r.get("reason", "?")).split(";")[0].split(":")[0].strip()
-        for r in records
-        if not r.get("success")
-    )
+    failures = Counter(failure_kind(r.get("reason", "?")) for r in records if not r.get("success"))
     out["failure_reasons"] = dict(failures.most_common())
     sloped = [r for r in records if float(r.get("surface_angle_deg") or 0.0) > 0.0]
     if any("surface_angle_deg" in r for r in records):  # GraspPlace: the sloped episodes apart
