@@ -82,23 +82,3 @@ def test_json_output_is_strict_json_with_null_for_metrics_without_samples(tmp_pa
     assert json.loads(strict.read_text())["adjust_time_ms"] is None
     cache = atomic_write_json(tmp_path / "c.json", result, strict=False)  # internal: NaN kept
     assert math.isnan(json.loads(cache.read_text())["adjust_time_ms"])
-
-
-def test_a_ctrl_c_while_workers_spawn_is_kept_for_after_the_spawn() -> None:
-    """The spawn window blocks SIGINT (its children start with it blocked) but does not lose
-    it: the Ctrl-C raises KeyboardInterrupt once the window closes."""
-    import signal
-    import threading
-
-    from tdhl.util import spawning_workers
-
-    reached_end = False
-    with pytest.raises(KeyboardInterrupt):
-        with spawning_workers():
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(0.05)
-            reached_end = True
-    # Single-threaded, the signal waits for the window's end; with another thread alive that
-    # thread may take it at once (raised inside the window: also not lost).
-    assert reached_end or threading.active_count() > 1
-    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())

@@ -206,8 +206,7 @@ def worker_init() -> None:
     """Initializer of every worker pool: ignore SIGINT (the parent handles it and stops the
     workers), end on SIGTERM without leaving a pool queue locked (:func:`_worker_sigterm`), die
     with the parent and silence PyBullet's banner."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # drops a Ctrl-C pending since the spawn
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # see spawning_workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _worker_sigterm)
     signal.signal(signal.SIGALRM, _worker_sigterm)  # the retry of a deferred exit
     _quiet_peer_loss()
@@ -217,22 +216,22 @@ def worker_init() -> None:
 
 @contextlib.contextmanager
 def spawning_workers() -> Iterator[None]:
-    """Block SIGINT in this (main) thread while worker processes are spawned, so that they
-    start with it blocked (a child inherits the signal mask through fork and exec) until
-    :func:`worker_init` ignores it and unblocks it — a Ctrl-C during their start-up would
-    otherwise print a traceback from each. The parent loses no Ctrl-C: one that arrives in the
-    window stays pending and raises ``KeyboardInterrupt`` as the window closes (or at once, if
-    another thread of this process takes it). Outside the main thread this is a no-op."""
+    """Ignore SIGINT in this (main) process while worker processes are spawned, so that they
+    start with it ignored too — a Ctrl-C during their start-up, before :func:`worker_init`
+    runs, would otherwise print a traceback from each. A Ctrl-C in that window is lost: the
+    spawn takes well under a second. (Blocking SIGINT instead, to keep that Ctrl-C, does not
+    protect the workers: multiprocessing's resource tracker unblocks it when it starts.)
+    Outside the main thread this is a no-op."""
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, previous)
 
 
 _DEFERRED_EXITS = [0]
