@@ -268,9 +268,13 @@ def test_a_runs_workers_key_cells_by_the_parents_code_version() -> None:
         provenance.pin_code_version(None)
     assert cell.key == own
     # the Ray task wrapper and the pool's initializer pin what the parent passes them
-    seen = rp._call_pinned("fedcba9876543210", lambda c, r: {"v": provenance.code_version()}, 0, "")
+    try:
+        seen = rp._call_pinned(
+            "fedcba9876543210", lambda c, r: {"v": provenance.code_version()}, 0, ""
+        )
+    finally:
+        provenance.pin_code_version(None)  # the wrapper leaves its pin (a worker's process ends)
     assert seen == {"v": "fedcba9876543210"}
-    provenance.pin_code_version(None)
     code = (
         "from tdhl.experiments import reproduce as rp; from tdhl import provenance; "
         "rp._init_cell_worker(None, 'fedcba9876543210'); print(provenance.code_version())"
