@@ -45,24 +45,33 @@ def test_one_clean_rubber_ball_and_success_is_a_5_cm_lift() -> None:
         assert task.settings.disturbance == "none" and task.timeout_s == 3.0
         assert task.spec.name == "nr_sphere_30" and not task.condition.fragile
         assert info["success"] and info["reason"] == "ok" and info["lift_m"] >= 0.05
-        assert ticks < 300 and total > 0.2  # the progress potential pays for the lift
+        # the state reward pays for the lift: the goal's rest-of-episode at Φ = 1 (~39 measured)
+        assert ticks < 300 and total > 30.0
         # the same moves with the hand left open never lift it: a timeout, not a success
         info, open_total, ticks = _reach_grasp_lift(env, seed=0, close=False)
         assert not info["success"] and info["reason"] == "timeout" and info["lift_m"] < 0.01
         assert ticks == 300
-        assert open_total < total
+        assert 1.0 < open_total < total / 5  # reaching pays (~4.9 measured), far less than lifting
     finally:
         env.close()
 
 
-def test_the_potential_rewards_reaching() -> None:
+def test_the_state_reward_pays_reaching_per_tick() -> None:
     env = gym.make("tdhl/LiftFlat-v0")
     try:
-        env.reset(seed=1)
-        task = env.unwrapped.task  # type: ignore[attr-defined]
-        far = task._flat_potential()
-        _, reward, *_ = env.step(np.array([0, 0, -1, 0, -1], np.float32))  # down, towards it
-        assert task._flat_potential() > far and reward > 0
+        rewards = {}
+        for name, vz in (("down", -1.0), ("up", 1.0)):  # towards the ball / away from it
+            env.reset(seed=1)
+            task = env.unwrapped.task  # type: ignore[attr-defined]
+            far = task._flat_potential()
+            for _ in range(5):
+                _, reward, *_ = env.step(np.array([0, 0, vz, 0, -1], np.float32))
+            rewards[name] = reward
+            # a tick's reward is the potential after it at the task's rate, not its change
+            rate = task.REWARD_RATE_PER_S * task.cell.dt_s
+            assert reward == pytest.approx(rate * task._flat_potential())
+            assert (task._flat_potential() > far) == (name == "down")
+        assert rewards["down"] > rewards["up"] > 0
     finally:
         env.close()
 

@@ -996,10 +996,14 @@ class Task(ABC):
         if not self.episode.done:
             self._flat_judge()
         st = cell.take_stats()
-        r_state = self._flat_potential() - before
+        return st.r_low(), self._flat_progress_reward(before)
+
+    def _flat_progress_reward(self, before: float) -> float:
+        """r_S of one flat tick (``before``: the potential before it): the change of
+        :meth:`_flat_potential`; on the episode's last tick 1 (success) or −0.5 (failure)."""
         if self.episode.done:
-            r_state = 1.0 if self.episode.info.get("success") else -0.5
-        return st.r_low(), r_state
+            return 1.0 if self.episode.info.get("success") else -0.5
+        return self._flat_potential() - before
 
     @abstractmethod
     def done(self) -> bool:

@@ -11,11 +11,19 @@ robot, sensors, observation ``Dict`` and flat action — and removes what makes 
   hidden condition (never thin-walled);
 * success as soon as the object's bottom is 5 cm above the table (:attr:`LiftTask.GOAL_LIFT_M`)
   with both pads touching it — within 3 s;
-* eq. 6 with the progress term only (:data:`LIFT_WEIGHTS`) and a dense progress potential
-  (the task's state reward, shaped as a practitioner would): reach
-  (the TCP's distance to the object, 0.2), both pads touching (0.2), the lift towards the goal
-  height while touched (0.6). The potential uses the simulator's state, as every task's reward
-  does; the agent observes only its sensors and the noisy estimate, as on every task.
+* eq. 6 with the progress term only (:data:`LIFT_WEIGHTS`), paid as a dense *state* reward
+  the way robosuite's Lift pays it (reward = staged progress at every step, not its change): a
+  progress potential Φ ∈ [0, 1] — reach (the TCP's distance to the object, 0.2), both pads
+  touching (0.2), the lift towards the goal height while touched (0.6) — earned at
+  :attr:`LiftTask.REWARD_RATE_PER_S` per second of the episode, and at a success the rest of
+  the episode at Φ = 1 (ending on the goal never costs reward). The potential uses the
+  simulator's state, as every task's reward does; the agent observes only its sensors and the
+  noisy estimate, as on every task.
+
+  Why not the potential's change, as the paper's tasks pay it: it sums to at most ~1.6 per
+  episode whatever the agent does on the way, and 0.8–1.2M-tick runs of PPO and SAC on it never
+  learned to grasp (BENCHMARKS.md, the learnability check). SAC's entropy bonus in particular
+  is tens of times a 5-tick change of that potential.
 
 It is not one of the paper's tasks: it is absent from :data:`~tdhl.tasks.registry.TASK_NAMES`
 (no preset or table runs it) and registered as ``tdhl/LiftFlat-v0`` (and ``tdhl/Lift-v0``, whose
@@ -25,6 +33,7 @@ options are GraspPlace's: a grasp that lifts succeeds).
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -54,8 +63,15 @@ class LiftTask(GraspPlaceTask):
     REACH_SCALE_M = 0.5
     """TCP-to-object distance at which the reach term of the potential is 0 (m; the TCP starts
     0.36-0.44 m from the ball)."""
+    REACH_TANH_PER_M = 10.0
+    """Steepness of the reach term's near part, ``1 − tanh(k·d)`` (robosuite's Lift uses 10 /m):
+    the term is the mean of that and the linear ``1 − d / REACH_SCALE_M``, steep near the ball
+    and not flat at the start."""
     POTENTIAL_WEIGHTS: ClassVar[tuple[float, float, float]] = (0.2, 0.2, 0.6)
     """(reach, touching, lift) shares of the progress potential."""
+    REWARD_RATE_PER_S = 20.0
+    """Flat reward per second at Φ = 1: 1 per 20 Hz decision (robosuite's per-step scale), 60
+    for a whole 3 s episode at the goal."""
 
     @property
     def reward_weights(self) -> RewardWeights:
@@ -87,11 +103,25 @@ class LiftTask(GraspPlaceTask):
         assert self._obj is not None
         pos, _ = self._cell.world.client.getBasePositionAndOrientation(self._obj.body_id)
         tcp = self._cell.robot.tcp_pose_world()[:3, 3]
-        reach = 1.0 - min(float(np.linalg.norm(tcp - np.asarray(pos))) / self.REACH_SCALE_M, 1.0)
+        d_m = float(np.linalg.norm(tcp - np.asarray(pos)))
+        linear = 1.0 - min(d_m / self.REACH_SCALE_M, 1.0)
+        reach = 0.5 * linear + 0.5 * (1.0 - math.tanh(self.REACH_TANH_PER_M * d_m))
         touching = cell_touching(self._cell)
         lift = min(max(self.lift_m() / self.GOAL_LIFT_M, 0.0), 1.0) if touching else 0.0
         w_reach, w_touch, w_lift = self.POTENTIAL_WEIGHTS
         return w_reach * reach + w_touch * float(touching) + w_lift * lift
+
+    def _flat_progress_reward(self, before: float) -> float:
+        """The state reward of one tick: Φ after it at :attr:`REWARD_RATE_PER_S`; on a success
+        the remaining episode at Φ = 1 besides; a failure earns nothing more (module
+        docstring)."""
+        share = self.REWARD_RATE_PER_S * self._cell.dt_s
+        if not self.episode.done:
+            return share * self._flat_potential()
+        if not self.episode.info.get("success"):
+            return 0.0
+        left_s = max(self._cell.timeout_s - self._cell.elapsed_s, 0.0)
+        return share + self.REWARD_RATE_PER_S * left_s
 
     def _flat_judge(self) -> None:
         if self._goal_reached():
