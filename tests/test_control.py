@@ -16,6 +16,7 @@ from tdhl.control.kinematics import top_down_pose
 from tdhl.control.lael import CartesianController, LaelConfig
 from tdhl.control.trajectory import CartesianSegment, TrapezoidProfile
 from tdhl.sim.robot import Robot
+from tdhl.sim.scenes import build_table
 from tdhl.sim.world import World
 
 
@@ -75,6 +76,43 @@ def test_lael_reaches_targets_within_1mm(
         ctrl.move_to(target)
         assert ctrl.run(6.0, tol_m=1e-3), f"did not reach {xyz}"
         assert ctrl.tracking_error_m() < 1e-3
+
+
+def test_the_leaky_pi_integral_lets_the_arm_settle_on_target() -> None:
+    """After fast moves the PI integral of the velocity error must not hold the arm off target:
+    without the leak it cancels the position correction at rest (0.15 mm after four moves
+    here, 0.56 mm after a PegInHole regrasp); with it the TCP settles within 0.02 mm."""
+    settled = {}
+    for leak_s in (0.0, LaelConfig().pi_leak_s):
+        world = World()
+        try:
+            build_table(world)
+            ctrl = CartesianController(Robot(world), LaelConfig(pi_leak_s=leak_s))
+            poses = (([0.5, -0.1, 0.1], 0.3), ([0.4, 0.2, 0.25], -1.0), ([0.65, 0.0, 0.05], 1.2))
+            for xyz, yaw in (*poses, ([0.45, 0.1, 0.3], 0.0)):
+                ctrl.move_to(top_down_pose(np.array(xyz), yaw), 1.0, 3.0)  # the UR5e's pace
+                assert ctrl.run(3.0, tol_m=1e-3)
+                for _ in range(50):  # hold 0.5 s
+                    ctrl.step()
+            settled[leak_s] = ctrl.tracking_error_m()
+        finally:
+            world.close()
+    assert LaelConfig().pi_leak_s > 0
+    assert settled[LaelConfig().pi_leak_s] < 2e-5
+    assert settled[0.0] > 5 * settled[LaelConfig().pi_leak_s]
+
+
+def test_pi_integral_leaks_with_its_time_constant() -> None:
+    pi = PIVelocityCompensator(kp=0.0, ki=1.0, leak_s=0.2)
+    pi.update(np.full(6, 10.0), 0.01)  # integral 0.1
+    for _ in range(20):  # 0.2 s without error: one time constant
+        out = pi.update(np.zeros(6), 0.01)
+    assert np.allclose(out, 0.1 * math.exp(-1.0))
+    assert PIVelocityCompensator().retention(0.01) == 1.0  # no leak unless asked
+    with pytest.raises(ValueError, match="leak_s"):
+        PIVelocityCompensator(leak_s=-1.0)
+    with pytest.raises(ValueError, match="pi_leak_s"):
+        LaelConfig(pi_leak_s=math.nan)
 
 
 def test_bad_commands_raise(robot_world: tuple[World, Robot]) -> None:
@@ -156,7 +194,9 @@ def test_learned_residual_removes_a_biased_servos_error() -> None:
     effect = lael_residual_effect()
     off = effect["lael_biased_servo_error_residual_off_mm"]
     on = effect["lael_biased_servo_error_residual_on_mm"]
-    assert off > 1.0  # the bias is a real, uncompensated error
+    # The leaky PI holds the biased servo within tenths of a millimetre (5.7 mm before its
+    # integral leaked: it sat at its clamp); Φ* removes most of what is left.
+    assert 0.05 < off < 1.0
     assert on < off / 3
 
 

@@ -29,12 +29,12 @@ FLAT_STEPS = 120
 SEED = 7
 
 DIGESTS: dict[str, str] = {
-    "tdhl/GraspPlace-v0": "cacb590b743a24c41a9d46cbdcc526b63d2cbb8606950612ce93fdc48a583785",
-    "tdhl/GraspPlaceFlat-v0": "4f80677b1efc1a0fade6e119977042b123fce839811af2074fad3b79e298b17f",
-    "tdhl/SlipperyVibration-v0": "d567b9d008b14e69478a2cfd7bdae74cadf2b5ca09006792e16422e92bc0c040",
-    "tdhl/SlipperyVibrationFlat-v0": "e9153deeb9c4a3612ffb3026e4267b9941a431fb1de7416311b8e1cfb81c89a2",  # noqa: E501
-    "tdhl/PegInHole-v0": "ba1ba57cfd8131d15187a84c705ba631eb6fb34e94e9a850f343f767fe095d82",
-    "tdhl/PegInHoleFlat-v0": "89c469ea50f8b4600967deeaab645e972ad07ca850714065d2d17c24b1dfd414",
+    "tdhl/GraspPlace-v0": "4276f14c8e5fca2b843fdf0e09ffa740fb3bdad8f75f127b8d63f502999d8efe",
+    "tdhl/GraspPlaceFlat-v0": "66574a9957e22efe46747c4709d77c39748a4cf117d43397cca7d4e2b96342a6",
+    "tdhl/SlipperyVibration-v0": "785cd9c68dce075226f15f4f2689169e3a70131a52b93e87a31d7d5538ea91d9",
+    "tdhl/SlipperyVibrationFlat-v0": "9fbbc42e8d382d5c53a9c60283ec3f544635f4f1bcbd91c64896744dcba6b0f0",  # noqa: E501
+    "tdhl/PegInHole-v0": "b73e52db5e1eb4a19481be743dbefeb54855d7295e571de937fb13212cecdcd4",
+    "tdhl/PegInHoleFlat-v0": "d23fa0d7c4295df897e7d95f5a3103d96c83ca6f7cb6380eccd6da2958d9afd7",
 }
 
 
@@ -99,16 +99,16 @@ AGENT_EPISODES: tuple[tuple[str, str], ...] = tuple(
     for task in ("grasp_place", "slippery_vibration", "peg_in_hole")
     for algo in ("oracle", "scripted", "tdhl")
 )
-AGENT_DIGESTS: dict[str, str] = {  # recorded at f55b580 (the same at 5eb9061)
-    "oracle/grasp_place": "59ea37c35c1f1a4d919f14205c6df0b29d3845c459ae03bbcc15b08052d59300",
-    "scripted/grasp_place": "1dc2ac2897de4f09331c2479de8d448ea3f25d116eb4f332d6ba7596be8db92c",
-    "tdhl/grasp_place": "b583384c1926926fa770575e86c1588ebad081a34ee9c7508969bc2f958e94c0",
-    "oracle/slippery_vibration": "2974a49655e01a875b3ffda1fcbd311ccdc7121400b24845d4b8a865e4f79d8a",
-    "scripted/slippery_vibration": "3cf987d2393ce5d8ee33a99e75843a3b820d43a67907b5f0e30c581fdead338e",  # noqa: E501
-    "tdhl/slippery_vibration": "fb5be7e1e8d1b6dabac31fde43ee1ebbbc9c4ce08cfa3acf9ba864b71de5d69a",
-    "oracle/peg_in_hole": "d34a32cd6491579e58cfac5deb080afc0e8c879a18f662cdb64fcbde7b44818a",
-    "scripted/peg_in_hole": "896d16f8e206aabb1e268b40e355c454782ab985c0e920a8fd4983f015bb2670",
-    "tdhl/peg_in_hole": "896d16f8e206aabb1e268b40e355c454782ab985c0e920a8fd4983f015bb2670",
+AGENT_DIGESTS: dict[str, str] = {  # recorded with the LAEL's leaky PI integral (CHANGELOG)
+    "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
+    "scripted/grasp_place": "0c4aeb672ec06fd10fbe5d9a7dbae000f1e1acab0699f2739daeca958c9c3373",
+    "tdhl/grasp_place": "bd30e679e8cc3b195291b7ab159b19f8fba454f76c76846ef115535b06dca975",
+    "oracle/slippery_vibration": "82dfa5643b2d7bda7d2381b7e3397c74ccd409fcd74387938a8020975c4738e0",
+    "scripted/slippery_vibration": "7ca4c5e1fe29da67647db95b3d7e753bc39134ee9826b7b09e2d63f5f4b771ef",  # noqa: E501
+    "tdhl/slippery_vibration": "2dc1c4a734f992ebb6d47c4b72e36d4767b5b8e7202ef292a4fc6bfc48458f85",
+    "oracle/peg_in_hole": "b600003b2a88af659ba91698e0bfff38ce03444f15d3a5ca8e661a2943501a84",
+    "scripted/peg_in_hole": "175724f946f19f06ab5d0f4fa5485e12593bc0f93de232ce6b487e8a71ab99ad",
+    "tdhl/peg_in_hole": "175724f946f19f06ab5d0f4fa5485e12593bc0f93de232ce6b487e8a71ab99ad",
 }
 
 

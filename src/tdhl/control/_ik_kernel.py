@@ -284,6 +284,7 @@ def lael_tick_nb(
     rotation error, iterations, tracking error of the TCP at ``q``).
     """
     kpos, pi_kp, pi_ki, pi_lim, dt, comp = prm[0], prm[1], prm[2], prm[3], prm[4], prm[5]
+    keep = prm[6]  # the integral's per-tick retention (leak)
     # Target pose and twist in the base frame.
     target = np.empty((4, 4))
     for r in range(4):
@@ -373,7 +374,7 @@ def lael_tick_nb(
         cmd = qd_ff[k] + kpos * (q_des[k] - q[k])
         if comp != 0.0:  # PI compensation of the velocity error the last command left (eq. 1)
             e = qd_cmd[k] - qd[k]
-            acc = integral[k] + e * dt
+            acc = keep * integral[k] + e * dt
             integral[k] = -pi_lim if acc < -pi_lim else (pi_lim if acc > pi_lim else acc)
             cmd += pi_kp * e + pi_ki * integral[k]
         qd_cmd[k] = cmd

@@ -24,25 +24,31 @@ class PIVelocityCompensator:
     """Integral gain (1/s)."""
     integral_limit: float = 0.2
     """Bound on |∫Δv dt| per joint (rad), so a saturated joint does not wind up."""
+    leak_s: float = 0.0
+    """Time constant (s) with which the integral decays towards 0 (0: it does not)."""
     n: int = 6
     """Number of joints."""
     _integral: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.kp < 0 or self.ki < 0 or self.integral_limit < 0:
+        if self.kp < 0 or self.ki < 0 or self.integral_limit < 0 or not self.leak_s >= 0:
             raise ValueError(
                 f"PI gains must be >= 0, got kp={self.kp}, ki={self.ki}, "
-                f"integral_limit={self.integral_limit}"
+                f"integral_limit={self.integral_limit}, leak_s={self.leak_s}"
             )
         self._integral = np.zeros(self.n)
 
     def reset(self) -> None:
         self._integral[:] = 0.0
 
+    def retention(self, dt_s: float) -> float:
+        """The share of the integral one ``dt_s`` step keeps (1 without a leak)."""
+        return math.exp(-dt_s / self.leak_s) if self.leak_s > 0 else 1.0
+
     def update(self, velocity_error: Array, dt_s: float) -> Array:
         """Return ε_dyn for this tick from ``velocity_error`` (rad/s) over ``dt_s``."""
         err = np.asarray(velocity_error, dtype=float)
-        self._integral = (self._integral + err * dt_s).clip(
+        self._integral = (self.retention(dt_s) * self._integral + err * dt_s).clip(
             -self.integral_limit, self.integral_limit
         )
         out: Array = self.kp * err + self.ki * self._integral

@@ -50,6 +50,12 @@ class LaelConfig:
     """Proportional gain of the PI velocity compensation (eq. 1)."""
     pi_ki: float = 2.0
     """Integral gain of the PI velocity compensation (eq. 1), 1/s."""
+    pi_leak_s: float = 0.2
+    """Time constant (s) with which the PI's integral decays. Without a leak the integral of the
+    velocity error a move leaves (a lagging wrist) stays when the arm stops, and at rest it
+    cancels the position correction K_pos·(θ_des − θ) exactly: the joint holds off target for
+    good (measured: wrist 2 2.2 mrad, the TCP 0.56 mm off after a PegInHole regrasp, enough to
+    land a 0.5 mm-clearance peg on the rim). With 0.2 s it settles to ~0.003 mm."""
     feedforward: bool = True
     """Add the inverse-dynamics feed-forward torque (eq. 5)."""
     compensation: bool = True
@@ -71,6 +77,8 @@ class LaelConfig:
         for name in ("control_hz", "max_speed_m_s", "max_accel_m_s2", "max_angular_speed_rad_s"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"LaelConfig.{name} must be positive, got {getattr(self, name)}")
+        if not self.pi_leak_s >= 0:
+            raise ValueError(f"LaelConfig.pi_leak_s must be >= 0, got {self.pi_leak_s}")
         if self.position_gain < 0:
             raise ValueError(f"LaelConfig.position_gain must be >= 0, got {self.position_gain}")
 
@@ -83,7 +91,9 @@ class CartesianController:
         self.config = config or LaelConfig()
         self.substeps = robot.world.check_rate(self.config.control_hz, "LAEL control")
         self.dt_s = 1.0 / self.config.control_hz
-        self.pi = PIVelocityCompensator(kp=self.config.pi_kp, ki=self.config.pi_ki)
+        self.pi = PIVelocityCompensator(
+            kp=self.config.pi_kp, ki=self.config.pi_ki, leak_s=self.config.pi_leak_s
+        )
         self.residual = LearnedResidual(rate=self.config.residual_rate)
         self.reset()
 
@@ -207,7 +217,7 @@ class CartesianController:
     def _params(self) -> Array:
         """The kernel's gain vector, rebuilt only when the config or the PI gains change."""
         cfg, pi = self.config, self.pi
-        key = (cfg, pi.kp, pi.ki, pi.integral_limit)
+        key = (cfg, pi.kp, pi.ki, pi.integral_limit, pi.leak_s)
         if key != self._params_key:
             self._params_key = key
             self._prm = np.array(
@@ -218,6 +228,7 @@ class CartesianController:
                     pi.integral_limit,
                     self.dt_s,
                     1.0 if cfg.compensation else 0.0,
+                    pi.retention(self.dt_s),
                 ]
             )
         return self._prm
