@@ -215,13 +215,14 @@ def test_a_grip_hold_applies_in_training_and_at_evaluation_alike(tmp_path: Path)
         obs, _ = env.reset(seed=1)
         state = None
         grips = []
-        for _ in range(60):
+        for _ in range(300):
             action, state = back.predict(obs, state, deterministic=False)
             grips.append(float(action[4]) > 0)
             obs, _, term, trunc, _ = env.step(action)
             if term or trunc:
                 break
         flips = np.flatnonzero(np.diff(np.array(grips, dtype=int)) != 0) + 1
-        assert np.all(np.diff(flips) >= 20), flips
+        # Several flips (a sampled policy's grip does change), each held 20 ticks at least.
+        assert len(flips) >= 3 and np.all(np.diff(flips) >= 20), flips
     finally:
         env.close()
