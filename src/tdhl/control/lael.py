@@ -62,8 +62,9 @@ class LaelConfig:
     """Add the PI compensation ε_dyn (eq. 1)."""
     residual: bool = False
     """Add the learnable residual Φ* (:class:`~tdhl.control.compensation.LearnedResidual`);
-    off by default: on the nominal arm the LAEL leaves 0.09 mm of tracking error (BENCHMARKS),
-    and the shipped policies and calibrations are measured without it."""
+    off by default: on the nominal arm the LAEL settles within ~0.01 mm of its targets (its
+    0.48 mm mean tracking error at paper pace is the lag of fast moves; BENCHMARKS), and the
+    shipped policies and calibrations are measured without it."""
     residual_rate: float = 20.0
     """Φ*'s learning rate (1/s)."""
     max_speed_m_s: float = 0.25
