@@ -22,8 +22,7 @@ robot, sensors, observation ``Dict`` and flat action — and removes what makes 
 
   Why not the potential's change, as the paper's tasks pay it: it sums to at most ~1.6 per
   episode whatever the agent does on the way, and 0.8–1.2M-tick runs of PPO and SAC on it never
-  learned to grasp (BENCHMARKS.md, the learnability check). SAC's entropy bonus in particular
-  is tens of times a 5-tick change of that potential.
+  learned to grasp (BENCHMARKS.md, the learnability check).
 
 It is not one of the paper's tasks: it is absent from :data:`~tdhl.tasks.registry.TASK_NAMES`
 (no preset or table runs it) and registered as ``tdhl/LiftFlat-v0`` (and ``tdhl/Lift-v0``, whose
