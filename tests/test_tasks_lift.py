@@ -42,15 +42,15 @@ def test_one_clean_rubber_ball_and_success_is_a_5_cm_lift() -> None:
     try:
         task = env.unwrapped.task  # type: ignore[attr-defined]
         info, total, ticks = _reach_grasp_lift(env, seed=0)
-        assert task.settings.disturbance == "none" and task.timeout_s == 3.0
+        assert task.settings.disturbance == "none" and task.timeout_s == 10.0
         assert task.spec.name == "nr_sphere_30" and not task.condition.fragile
         assert info["success"] and info["reason"] == "ok" and info["lift_m"] >= 0.05
-        # the state reward pays for the lift: the goal's rest-of-episode at Φ = 1 (~39 measured)
-        assert ticks < 300 and total > 30.0
+        # the state reward pays for the lift: the goal's rest-of-episode at Φ = 1
+        assert ticks < 300 and total > 150.0
         # the same moves with the hand left open never lift it: a timeout, not a success
         info, open_total, ticks = _reach_grasp_lift(env, seed=0, close=False)
         assert not info["success"] and info["reason"] == "timeout" and info["lift_m"] < 0.01
-        assert ticks == 300
+        assert ticks == 1000
         assert 1.0 < open_total < total / 5  # reaching pays (~4.9 measured), far less than lifting
     finally:
         env.close()

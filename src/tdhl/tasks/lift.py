@@ -10,7 +10,9 @@ robot, sensors, observation ``Dict`` and flat action — and removes what makes 
 * no disturbance (level ``none``: no wind, obstacle, slope; the sensors' clean-room noise) and no
   hidden condition (never thin-walled);
 * success as soon as the object's bottom is 5 cm above the table (:attr:`LiftTask.GOAL_LIFT_M`)
-  with both pads touching it — within 3 s;
+  with both pads touching it — within 10 s (a budget long enough to fumble and retry: the check
+  asks whether the interface can be learned, not how fast; it was 3 s until the learnability
+  runs of BENCHMARKS.md's evening section, whose PPO reached the ball but had ~2 s left);
 * eq. 6 with the progress term only (:data:`LIFT_WEIGHTS`), paid as a dense *state* reward
   the way robosuite's Lift pays it (reward = staged progress at every step, not its change): a
   progress potential Φ ∈ [0, 1] — reach (the TCP's distance to the object, 0.2), both pads
@@ -56,7 +58,7 @@ class LiftTask(GraspPlaceTask):
     name = "lift"
     default_object_set = "lift"
     fragile_probability: ClassVar[float] = 0.0
-    default_timeout_s: ClassVar[float] = 3.0
+    default_timeout_s: ClassVar[float] = 10.0
     GOAL_LIFT_M = 0.05
     """Lift of the object's bottom above the table that ends the episode as a success (m)."""
     REACH_SCALE_M = 0.5
@@ -69,8 +71,8 @@ class LiftTask(GraspPlaceTask):
     POTENTIAL_WEIGHTS: ClassVar[tuple[float, float, float]] = (0.2, 0.2, 0.6)
     """(reach, touching, lift) shares of the progress potential."""
     REWARD_RATE_PER_S = 20.0
-    """Flat reward per second at Φ = 1: 1 per 20 Hz decision (robosuite's per-step scale), 60
-    for a whole 3 s episode at the goal."""
+    """Flat reward per second at Φ = 1: 1 per 20 Hz decision (robosuite's per-step scale), 200
+    for a whole 10 s episode at the goal."""
 
     @property
     def reward_weights(self) -> RewardWeights:
