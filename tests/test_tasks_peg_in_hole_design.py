@@ -107,6 +107,24 @@ def test_a_regrasp_restores_a_low_grasp(task: PegInHoleTask) -> None:
 
 
 @pytest.mark.slow
+def test_a_regrasp_starts_a_new_grasp_aligned_anew_on_target(task: PegInHoleTask) -> None:
+    """After a regrasp the alignment count starts again (its next alignment measures the new
+    grasp: not a wasted second one) and the arm holds where it was sent (the LAEL's PI integral
+    had held it 0.56 mm off after a regrasp, enough to land the peg on the rim)."""
+    task.reset(_seed_with({"grasp": "nominal"}))
+    assert _run(task, ["align_tactile"]) == ["aligned"]
+    assert task.skills.belief.aligns == 1
+    outcome = task.run_option(task.option_index("regrasp"))
+    assert outcome.event == "regrasped" and task.skills.belief.aligns == 0
+    assert task.phase == "free"
+    for _ in range(30):  # hold 0.3 s at the hover pose
+        task._cell.tick()
+    assert task._cell.controller.tracking_error_m() < 5e-5
+    outcome = task.run_option(task.option_index("align_tactile"))
+    assert outcome.event == "aligned" and outcome.r_high == pytest.approx(0.1)
+
+
+@pytest.mark.slow
 def test_a_regrasped_peg_is_quiet_in_free_air(task: PegInHoleTask) -> None:
     """After a regrasp the hand hovers over the hole with nothing touching the peg: the touch
     event must not fire there. (Pads that hit the peg at the gripper's full speed left a

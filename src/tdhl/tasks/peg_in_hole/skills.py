@@ -101,7 +101,8 @@ class PegBelief:
     phase: str = "free"
     """The agent-side phase the options' outcomes lead to (the task mirrors it)."""
     aligns: int = 0
-    """Successful alignments so far (a second one is judged a waste)."""
+    """Successful alignments of the present grasp (a second one is judged a waste; a regrasp
+    starts the count again)."""
     slip_ticks: int = 0
     """Ticks in a row with δ above the touch level (the slide event of an insertion)."""
     blind_ticks: int = 0
@@ -805,8 +806,11 @@ class PegSkills(PegMoves):
         grasp = average_estimates(samples)
         if not grasp.valid:
             raise OptionAbort("failed", "regrasp: the pads do not show the peg")
-        # A new grasp: its height is known again, its tilt and offset are for align_tactile.
+        # A new grasp: its height is known again, its tilt and offset are for align_tactile —
+        # whose next run measures this grasp (not a wasted second alignment), and until it has
+        # the peg is not aligned (a retreat leads back to ``free``).
         self._take_estimate(InHandEstimate(0.0, 0.0, grasp.top_z_m, True))
+        belief.aligns = 0
         # After a re-grip the slip estimate rings for a second or so (spikes up to ~1.6 N in
         # free air): the touch events of a search would fire on it. Let it settle first.
         quiet = 0
