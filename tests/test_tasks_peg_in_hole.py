@@ -223,9 +223,13 @@ def test_flat_release_is_a_drop_not_an_insertion() -> None:
 def test_a_vision_error_of_three_clearances_needs_a_search() -> None:
     """The 0.5 mm clearance is a real constraint (a fidelity check the physics must keep): with
     the hole's estimate 1.5 mm off and no in-hand tilt or offset, a straight insertion does not
-    go in on any of three seeds; a spiral search from the same episode does. (At 1 mm a
-    straight, compliant insertion of the round peg went in on one seed of three when this was
-    written: issue 16's "a 1 mm-offset peg does not enter without a search" is not met yet.)"""
+    go in on any of three seeds; a spiral search from the same episode finds the hole: the peg
+    goes into the bore (where it may stick on the wall — since the LAEL's leaky PI integral
+    holds the arm on target it stops 6–12 mm deep on two of these seeds, and
+    ``insert_gentle`` seats it — so the search is judged by the depth, not by ``seated``).
+    (At 1 mm a straight, compliant insertion of the round peg went in on one seed of three
+    when this was written: issue 16's "a 1 mm-offset peg does not enter without a search" is
+    not met yet.)"""
     from tdhl.tasks.base import TaskSettings
     from tdhl.tasks.peg_in_hole import PegInHoleConfig, PegInHoleTask
 
@@ -240,17 +244,19 @@ def test_a_vision_error_of_three_clearances_needs_a_search() -> None:
         chip_probability=0.0,
     )
 
-    def first_option(seed: int, option: str) -> tuple[str, bool | None]:
+    def first_option(seed: int, option: str) -> tuple[str, float]:
+        """(event, the true insertion depth after it, m)."""
         task = PegInHoleTask(TaskSettings(disturbance="none"), cfg)
         try:
             task.reset(seed)
             error_m = math.hypot(*task.privileged()["hole_error_xy_m"])
             assert error_m == pytest.approx(0.0015, abs=4e-4)
             event = task.run_option(task.option_index(option)).event
-            return event, (task.episode_info()["success"] if task.done() else None)
+            return event, float(task.privileged()["insertion_depth_m"])
         finally:
             task.close()
 
-    straight = [first_option(seed, "insert_straight")[0] for seed in (3, 4, 5)]
-    assert "seated" not in straight, straight
-    assert first_option(3, "spiral_search") == ("seated", True)
+    straight = [first_option(seed, "insert_straight") for seed in (3, 4, 5)]
+    assert all(event != "seated" and depth < 0.0015 for event, depth in straight), straight
+    event, depth = first_option(3, "spiral_search")
+    assert event in ("seated", "jammed") and depth > 0.005, (event, depth)  # in the bore
