@@ -51,7 +51,7 @@ def test_one_clean_rubber_ball_and_success_is_a_5_cm_lift() -> None:
         info, open_total, ticks = _reach_grasp_lift(env, seed=0, close=False)
         assert not info["success"] and info["reason"] == "timeout" and info["lift_m"] < 0.01
         assert ticks == 1000
-        assert 1.0 < open_total < total / 5  # reaching pays (~4.9 measured), far less than lifting
+        assert 1.0 < open_total < total / 5  # reaching pays (~4.5 measured), far less than lifting
     finally:
         env.close()
 
