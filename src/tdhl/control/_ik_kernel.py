@@ -276,7 +276,8 @@ def lael_tick_nb(
 ) -> None:
     """One LAEL tick's arithmetic (see :meth:`CartesianController.tick`), in place.
 
-    ``prm`` = (position gain, PI kp, PI ki, PI integral limit, dt, compensation on). Updates
+    ``prm`` = (position gain, PI kp, PI ki, PI integral limit, dt, compensation on, the PI
+    integral's per-tick retention — its leak). Updates
     ``q_des`` (IK from the previous ``q_des``, clipped to ``q_limit``), ``qd_cmd`` (the new
     joint velocity command, from the previous one's velocity error), ``integral`` (the PI's),
     ``qd_ff_prev`` (this tick's velocity feed-forward); writes the joint accelerations of the

@@ -12,7 +12,7 @@ robot, sensors, observation ``Dict`` and flat action — and removes what makes 
 * success as soon as the object's bottom is 5 cm above the table (:attr:`LiftTask.GOAL_LIFT_M`)
   with both pads touching it — within 10 s (a budget long enough to fumble and retry: the check
   asks whether the interface can be learned, not how fast; it was 3 s until the learnability
-  runs of BENCHMARKS.md's evening section, whose PPO reached the ball but had ~2 s left);
+  runs of BENCHMARKS.md's evening section, whose PPO learned to reach in 3 s and not to grasp);
 * eq. 6 with the progress term only (:data:`LIFT_WEIGHTS`), paid as a dense *state* reward
   the way robosuite's Lift pays it (reward = staged progress at every step, not its change): a
   progress potential Φ ∈ [0, 1] — reach (the TCP's distance to the object, 0.2), both pads
