@@ -76,6 +76,30 @@ def test_the_state_reward_pays_reaching_per_tick() -> None:
         env.close()
 
 
+@pytest.mark.parametrize(
+    ("env_id", "per_tick"), [("tdhl/LiftFlat-v0", 1), ("tdhl/GraspPlaceFlat-v0", 2)]
+)
+def test_a_state_reward_skips_the_potential_before_the_tick(env_id: str, per_tick: int) -> None:
+    """Lift's state reward needs Φ after a tick only; a change reward needs it before too."""
+    env = gym.make(env_id)
+    try:
+        env.reset(seed=0)
+        task = env.unwrapped.task  # type: ignore[attr-defined]
+        calls = []
+        potential = task._flat_potential
+
+        def counted() -> float:
+            calls.append(1)
+            return float(potential())
+
+        task._flat_potential = counted
+        for _ in range(3):
+            env.step(np.array([0, 0, -0.2, 0, -1], np.float32))
+        assert len(calls) == 3 * per_tick
+    finally:
+        env.close()
+
+
 @pytest.mark.parametrize("flat", [False, True])
 def test_both_env_ids_build(flat: bool) -> None:
     env = gym.make("tdhl/LiftFlat-v0" if flat else "tdhl/Lift-v0")

@@ -843,6 +843,9 @@ class Task(ABC):
     keeps_own_objects: ClassVar[bool] = False
     """Whether the level's object set (the ``stress`` objects) does not apply: the task's objects
     must fit its fixtures (PegInHole's pegs and holes)."""
+    FLAT_REWARD_IS_CHANGE: ClassVar[bool] = True
+    """Whether :meth:`_flat_progress_reward` uses the potential before the tick; a task whose
+    flat reward is a state reward sets False, so :meth:`flat_tick` does not compute it."""
 
     def _build_cell(self) -> TaskCell:
         """The one factory of a task's :class:`TaskCell` (called once by each task's
@@ -982,7 +985,7 @@ class Task(ABC):
         """Apply one low-level action (already validated, in [−1, 1]) for one control tick;
         returns (r_low, r_state) of the tick."""
         cell = self.cell
-        before = self._flat_potential()
+        before = self._flat_potential() if self.FLAT_REWARD_IS_CHANGE else 0.0
         cell.flat_command(action)
         # Counted first: the tick's listeners know it is a flat episode.
         self.episode.flat_ticks += 1

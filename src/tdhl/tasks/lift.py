@@ -73,6 +73,8 @@ class LiftTask(GraspPlaceTask):
     REWARD_RATE_PER_S = 20.0
     """Flat reward per second at Φ = 1: 1 per 20 Hz decision (robosuite's per-step scale), 200
     for a whole 10 s episode at the goal."""
+    FLAT_REWARD_IS_CHANGE: ClassVar[bool] = False
+    """A state reward: the flat tick skips the potential before it."""
 
     @property
     def reward_weights(self) -> RewardWeights:
