@@ -99,6 +99,11 @@ AGENT_EPISODES: tuple[tuple[str, str], ...] = tuple(
     for task in ("grasp_place", "slippery_vibration", "peg_in_hole")
     for algo in ("oracle", "scripted", "tdhl")
 )
+EXTRA_EPISODES: tuple[tuple[str, str, int], ...] = (
+    # A grasp felt near the pads' edge (re-grasped) and a ball creeping down the pads (the
+    # margin reflex): skill code that seed 3's episodes never reach.
+    ("oracle", "slippery_vibration", 70),
+)
 AGENT_DIGESTS: dict[str, str] = {  # recorded with the LAEL's leaky PI integral (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
     "scripted/grasp_place": "0c4aeb672ec06fd10fbe5d9a7dbae000f1e1acab0699f2739daeca958c9c3373",
@@ -109,10 +114,11 @@ AGENT_DIGESTS: dict[str, str] = {  # recorded with the LAEL's leaky PI integral 
     "oracle/peg_in_hole": "b600003b2a88af659ba91698e0bfff38ce03444f15d3a5ca8e661a2943501a84",
     "scripted/peg_in_hole": "175724f946f19f06ab5d0f4fa5485e12593bc0f93de232ce6b487e8a71ab99ad",
     "tdhl/peg_in_hole": "175724f946f19f06ab5d0f4fa5485e12593bc0f93de232ce6b487e8a71ab99ad",
+    "oracle/slippery_vibration@70": "622989f9c1f70f9b9ce1c14b07f17cbbeb935a9a878b0dfe7aec8888f2ef9d3e",  # noqa: E501
 }
 
 
-def agent_digest(algo: str, task: str) -> str:
+def agent_digest(algo: str, task: str, seed: int = AGENT_SEED) -> str:
     """SHA-256 of one whole seeded episode of ``algo`` (deterministic) on ``task``'s option
     env, `default` disturbances."""
     from tdhl.agents.registry import env_for, make_agent
@@ -123,7 +129,7 @@ def agent_digest(algo: str, task: str) -> str:
     try:
         agent = make_agent(algo, env, seed=AGENT_SEED)
         h = hashlib.sha256()
-        obs, info = env.reset(seed=AGENT_SEED)
+        obs, info = env.reset(seed=seed)
         _feed(h, obs)
         state: Any = None
         terminated = truncated = False
@@ -148,6 +154,15 @@ def test_agent_episode_fingerprint(algo: str, task: str) -> None:
     )
 
 
+@pytest.mark.parametrize(("algo", "task", "seed"), EXTRA_EPISODES)
+def test_extra_episode_fingerprint(algo: str, task: str, seed: int) -> None:
+    got = agent_digest(algo, task, seed)
+    assert got == AGENT_DIGESTS[f"{algo}/{task}@{seed}"], (
+        f"{algo} on {task}, seed {seed}: episode changed (digest {got}). If meant, update "
+        "AGENT_DIGESTS and say why in CHANGELOG.md."
+    )
+
+
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_rollout_fingerprint(env_id: str) -> None:
     got = rollout_digest(env_id)
@@ -162,3 +177,6 @@ if __name__ == "__main__":  # print the digests
         print(f'    "{env_id}": "{rollout_digest(env_id)}",', file=sys.stdout)
     for algo, task in AGENT_EPISODES:
         print(f'    "{algo}/{task}": "{agent_digest(algo, task)}",', file=sys.stdout)
+    for algo, task, seed in EXTRA_EPISODES:
+        digest = agent_digest(algo, task, seed)
+        print(f'    "{algo}/{task}@{seed}": "{digest}",', file=sys.stdout)

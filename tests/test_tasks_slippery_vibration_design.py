@@ -3,8 +3,10 @@ should feel them (and not by pressure), and costly when the grasp ignores them."
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Iterator
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -24,6 +26,7 @@ from tdhl.tasks.slippery_vibration import (
     SlipperyVibrationTask,
     draw_ball,
 )
+from tdhl.tasks.slippery_vibration.skills import SlipperyVibrationSkills
 
 
 @pytest.fixture(scope="module")
@@ -216,3 +219,78 @@ def test_a_random_flat_policy_never_succeeds() -> None:
                     break
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("shift_m", [0.008, -0.008])
+def test_a_grasp_near_a_pads_edge_regrasps_on_the_felt_contact(
+    task: SlipperyVibrationTask, monkeypatch: pytest.MonkeyPatch, shift_m: float
+) -> None:
+    """Vision 8 mm off along the pads' width: the closed pads feel the frosted ball near their
+    edge (the pressure centroid), the grasp re-closes on it and the melting ball is placed; with
+    the re-grasp switched off the same episode loses the ball off the pad's edge."""
+    seed = _seed_of(task, "steel", True)
+    recentre_m = SlipperyVibrationSkills.RECENTRE_M
+    outcome: dict[bool, tuple[list[float], dict[str, object]]] = {}
+    for recentre in (True, False):
+        if not recentre:
+            monkeypatch.setattr(SlipperyVibrationSkills, "RECENTRE_M", 1.0)
+        task.reset(seed)
+        look = task.skills.look
+
+        def off_look(look: Any = look) -> Any:
+            est = look()
+            return dataclasses.replace(est, position_m=est.position_m + [shift_m, shift_m, 0.0])
+
+        task.skills.look = off_look
+        felt: list[float] = []
+
+        def feel(felt: list[float] = felt) -> None:
+            offset = task.skills.contact_offset_m()
+            if offset is not None and task.cell.robot.commanded_grip_force_n < 100.0:
+                felt.append(offset)
+
+        task.cell.listeners.append(feel)
+        try:
+            _, info = _play(task, "grasp_medium_adaptive")
+        finally:
+            task.cell.listeners.pop()
+        outcome[recentre] = (felt, info)
+    felt, info = outcome[True]
+    assert abs(felt[0]) > recentre_m  # first felt near the edge
+    assert abs(felt[-1]) < 0.004 and info["success"], info["reason"]
+    felt, info = outcome[False]
+    assert abs(felt[-1]) > 0.007 and "dropped" in str(info["reason"])
+
+
+def test_a_ball_creeping_down_the_pads_steps_the_grip_up(
+    task: SlipperyVibrationTask, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The margin reflex of an adaptive hold reads the felt contact's height too: a creep of
+    more than ``CREEP_STEP_M`` down the pads (no slip-degree spike) steps the grip by the reserve
+    factor, a smaller one does not; without the slip loop nothing steps."""
+    task.reset(_seed_of(task, "steel", True))
+    assert task.run_option(task.option_index("grasp_medium_adaptive")).event == "lifted"
+    skills = task.skills
+    step_m = SlipperyVibrationSkills.CREEP_STEP_M
+    heights = iter([0.0, 0.4 * step_m, 0.9 * step_m, 1.2 * step_m, 1.2 * step_m])
+    monkeypatch.setattr(skills, "_slipping", lambda: False)
+    monkeypatch.setattr(skills, "contact_point_m", lambda: np.array([0.0, 0.0, next(heights)]))
+    force_n = task.cell.robot.commanded_grip_force_n
+    task.cell.grip(force_n, 24.0)
+    skills._margin_floor_n = force_n
+    skills._margin_wait_ticks = skills._margin_slip_ticks = 0
+    skills._creep_ref_z_m = None
+    forces = []
+    for _ in range(4):
+        skills._keep_margin(24.0)
+        forces.append(task.cell.robot.commanded_grip_force_n)
+    assert forces[:3] == [force_n] * 3  # crept less than a step: no change
+    assert forces[3] == pytest.approx(min(24.0, force_n * skills.RESERVE_FACTOR))
+    monkeypatch.setattr(task.cell, "slip_loop_on", False)
+    heights = iter([0.0, 5 * step_m])
+    skills._creep_ref_z_m = None
+    skills._margin_wait_ticks = 0
+    before = task.cell.robot.commanded_grip_force_n
+    skills._keep_margin(24.0)
+    skills._keep_margin(24.0)
+    assert task.cell.robot.commanded_grip_force_n == before

@@ -24,6 +24,7 @@ import numpy as np
 
 from tdhl.arrays import Array
 from tdhl.control.kinematics import grasp_axis_yaw, top_down_pose
+from tdhl.sensors.grid import PAD_FACE_Z_M, taxel_coords_1d
 from tdhl.sim.estimate import PoseEstimate
 from tdhl.sim.scenes import TABLE_TOP_Z_M
 from tdhl.sim.ur5e import FINGER_TRAVEL_M
@@ -119,6 +120,10 @@ class SlipperyVibrationSkills:
     MARGIN_SLIP_TICKS = 2
     """Ticks in a row of δ > τ after which the margin reflex steps the grip up."""
     MARGIN_REFRACTORY_TICKS = 5
+    CREEP_STEP_M = 0.0015
+    """A felt contact that has crept this far down the pads since the last margin step (the
+    pressure centroid; m) steps the grip up too: a melting ball can creep down the pads at a few
+    mm/s, too slowly for the slip degree δ to cross τ, until it reaches their lower edge."""
     """Ticks after a step before the next (the grip takes a few ticks to settle)."""
     LIFT_ACCEL_M_S2 = 2.0
     """Acceleration of the lift after its first centimetre (m/s²): 1.2 g of grip."""
@@ -126,6 +131,11 @@ class SlipperyVibrationSkills:
     """Finger closing speed (m/s): the gripper's top speed."""
     ROUND_TOL_M = 0.003
     """Estimated x and y extents closer than this: a round object (any closing axis fits)."""
+    RECENTRE_M = 0.005
+    """A closed grasp whose contact (the pressure arrays' load centroid) lies farther than this
+    from the pads' centre along their width re-grasps once on it (m): the pad face is 20 mm wide,
+    and a ball held near its edge (the vision estimate 0.7–1.4 cm off a hopping ball) slides off
+    it sideways once the frost melts."""
     NEAR_XY_M = 0.015
     """A grasp that starts with the open fingers this close to the ball (after a probe) goes
     straight down again instead of back up to the approach height."""
@@ -152,6 +162,9 @@ class SlipperyVibrationSkills:
         """The grip force last set by :meth:`hold` or :meth:`_keep_margin` (N)."""
         self._margin_slip_ticks = 0
         self._margin_wait_ticks = 0
+        self._creep_ref_z_m: float | None = None
+        """The felt contact along the approach at the last margin step (hand z, m; a ball
+        creeping down the pads makes it grow)."""
 
     # -- what the sensors say ------------------------------------------------------------------
     def sensed_contact(self) -> bool:
@@ -163,6 +176,40 @@ class SlipperyVibrationSkills:
             float(frame.pressure[0].sum()) > self.TOUCH_N
             and float(frame.pressure[1].sum()) > self.TOUCH_N
         )
+
+    def contact_point_m(self) -> Array | None:
+        """Where the pads feel the ball, in the hand frame (m, from the pads' centre; y along
+        the pads' width, z along the approach — downwards for a top-down hand): each pressure
+        array's load-weighted centroid placed by the pad's pose (proprioception), the pads
+        averaged; None unless both pads sense contact."""
+        cell = self.cell
+        frame = cell.frame
+        if frame is None or not self.sensed_contact():
+            return None
+        robot = cell.robot
+        to_hand = np.linalg.inv(robot.tcp_pose_world())
+        coords = taxel_coords_1d()
+        points = []
+        for k, link in enumerate(robot.pad_links):
+            p = np.asarray(frame.pressure[k], dtype=float)
+            total = float(p.sum())
+            # Pad frame: row i runs along pad y, column j along pad x.
+            centroid = np.array(
+                [
+                    float(p.sum(axis=0) @ coords) / total,
+                    float(p.sum(axis=1) @ coords) / total,
+                    PAD_FACE_Z_M,
+                    1.0,
+                ]
+            )
+            points.append((to_hand @ robot.link_pose(link) @ centroid)[:3])
+        out: Array = np.mean(points, axis=0)
+        return out
+
+    def contact_offset_m(self) -> float | None:
+        """The felt contact's offset along the pads' width (m, hand y; :meth:`contact_point_m`)."""
+        point = self.contact_point_m()
+        return None if point is None else float(point[1])
 
     def _slipping(self) -> bool:
         """This tick's slip degree δ is above the slip loop's τ (the tactile slip signal)."""
@@ -181,12 +228,14 @@ class SlipperyVibrationSkills:
         pads feel the ball slide), or once the loop has raised the grip by
         :data:`RESERVE_AFTER_N` over the force last set, set the grip times
         :data:`RESERVE_FACTOR` (up to ``cap_n``) as the loop's new floor, then wait
-        :data:`MARGIN_REFRACTORY_TICKS` ticks. Eq. 7 alone rises only ~0.05–0.2 N per tick at
-        the δ of 0.3–0.6 N that an incipient slip shows, while a ball whose frost melts under
-        the pads slides the ~9 mm to the pads' edge in 0.1–0.2 s. It acts only while the slip
-        loop is on (``cell.slip_loop_on``), so without the loop (``--no-adaptive``) it never
-        acts; the cap keeps it below the damage force of the kind the level is for. Returns
-        False (a ``Motions.move`` ``until`` that never stops the move)."""
+        :data:`MARGIN_REFRACTORY_TICKS` ticks; likewise once the felt contact has crept
+        :data:`CREEP_STEP_M` down the pads since the last step. Eq. 7 alone rises only
+        ~0.05–0.2 N per tick at the δ of 0.3–0.6 N that an incipient slip shows, while a ball
+        whose frost melts under the pads slides the ~9 mm to the pads' edge in 0.1–0.2 s. It
+        acts only while the slip loop is on (``cell.slip_loop_on``), so without the loop
+        (``--no-adaptive``) it never acts; the cap keeps it below the damage force of the kind
+        the level is for. Returns False (a ``Motions.move`` ``until`` that never stops the
+        move)."""
         cell = self.cell
         if not cell.slip_loop_on:
             return False
@@ -195,8 +244,18 @@ class SlipperyVibrationSkills:
             self._margin_wait_ticks -= 1
             return False
         force = cell.robot.commanded_grip_force_n
+        point = self.contact_point_m()
+        height = None if point is None else float(point[2])
+        if self._creep_ref_z_m is None:
+            self._creep_ref_z_m = height
+        crept = (
+            height is not None
+            and self._creep_ref_z_m is not None
+            and height - self._creep_ref_z_m > self.CREEP_STEP_M
+        )
         if (
-            self._margin_slip_ticks >= self.MARGIN_SLIP_TICKS
+            crept
+            or self._margin_slip_ticks >= self.MARGIN_SLIP_TICKS
             or force > self._margin_floor_n + self.RESERVE_AFTER_N
         ):
             target = min(cap_n, max(force, self._margin_floor_n) * self.RESERVE_FACTOR)
@@ -205,6 +264,7 @@ class SlipperyVibrationSkills:
             self._margin_floor_n = max(target, force)
             self._margin_wait_ticks = self.MARGIN_REFRACTORY_TICKS
             self._margin_slip_ticks = 0
+            self._creep_ref_z_m = height
         return False
 
     # -- motions -------------------------------------------------------------------------------
@@ -314,7 +374,21 @@ class SlipperyVibrationSkills:
         b.yaw_rad, _ = self._approach(motions)
         force, cap = GRIP_LEVELS_N[level]
         b.grip_level = level
-        opening = self._close(motions, force, cap if mode == "adaptive" else None)
+        loop_cap = cap if mode == "adaptive" else None
+        opening = self._close(motions, force, loop_cap)
+        offset = self.contact_offset_m() if opening >= 0.004 else None
+        if offset is not None and abs(offset) > self.RECENTRE_M:
+            # Held near a pad's edge: open, shift the hand onto the felt contact, close again.
+            motions.open(0.1)
+            pose = self.cell.robot.tcp_pose_world()
+            centre = pose[:3, 3] + pose[:3, :3] @ np.array([0.0, offset, 0.0])
+            motions.move(
+                top_down(centre, b.yaw_rad),
+                self.FINE_M_S,
+                timeout_s=0.5,
+                accel_m_s2=self.FINE_ACCEL_M_S2,
+            )
+            opening = self._close(motions, force, loop_cap)
         if opening < 0.004 or not self.sensed_contact():
             motions.open(0.2)
             self._retreat_up(motions)
@@ -350,6 +424,7 @@ class SlipperyVibrationSkills:
         cell.grip(force_now, max(cap, force_now) if adaptive else None)
         self._margin_floor_n = force_now
         self._margin_slip_ticks = self._margin_wait_ticks = 0
+        self._creep_ref_z_m = None
         remaining = max(self.config.hold_s - b.hold_clock_s, cell.dt_s)
         ticks = math.ceil(remaining / cell.dt_s - 1e-9)
         lost = 0
@@ -385,6 +460,7 @@ class SlipperyVibrationSkills:
         # The carry keeps the adaptive hold's margin (a no-op unless the loop is on).
         cap = max(GRIP_LEVELS_N[b.grip_level][1], cell.robot.commanded_grip_force_n)
         self._margin_floor_n = cell.robot.commanded_grip_force_n
+        self._creep_ref_z_m = None
         if not motions.move(
             top_down(short, b.yaw_rad),
             speed_m_s,
