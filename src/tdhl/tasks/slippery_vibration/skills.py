@@ -120,11 +120,11 @@ class SlipperyVibrationSkills:
     MARGIN_SLIP_TICKS = 2
     """Ticks in a row of δ > τ after which the margin reflex steps the grip up."""
     MARGIN_REFRACTORY_TICKS = 5
+    """Ticks after a step before the next (the grip takes a few ticks to settle)."""
     CREEP_STEP_M = 0.0015
     """A felt contact that has crept this far down the pads since the last margin step (the
     pressure centroid; m) steps the grip up too: a melting ball can creep down the pads at a few
     mm/s, too slowly for the slip degree δ to cross τ, until it reaches their lower edge."""
-    """Ticks after a step before the next (the grip takes a few ticks to settle)."""
     LIFT_ACCEL_M_S2 = 2.0
     """Acceleration of the lift after its first centimetre (m/s²): 1.2 g of grip."""
     CLOSE_M_S = 0.15
