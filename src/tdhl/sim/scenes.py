@@ -146,8 +146,11 @@ class DishConfig:
     """Radius where the ramps end (m)."""
     rise_m: float = 0.010
     """Height of the ramps' outer edge above the flat centre (m). The defaults (a 9° bowl) keep
-    a 40 mm ball within ~8 mm of the centre under any 5–20 Hz, ≤ 3 mm vibration, while the
-    ramps stay ≥ 6 mm below the pads of a gripper grasping the ball at its equator."""
+    the ramps ≥ 6 mm below the pads of a gripper grasping a 40 mm ball at its equator; they do
+    not hold every ball near the centre: over 100 SlipperyVibration seeds with the robot idle
+    for 2 s, the ball's largest distance from the centre had a median of 6 mm, exceeded 15 mm in
+    16 and left the dish in 4 (BENCHMARKS; a 15 or 20 mm rise did not help: the balls that
+    wander hop off the ramps)."""
     segments: int = 8
     """Number of ramp boxes around the centre (the compound holds at most 15 besides the plate)."""
 
