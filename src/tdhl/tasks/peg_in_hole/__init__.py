@@ -31,8 +31,8 @@ Hidden variation (per episode, separate seeded streams)
     fails, an insertion or a search as held cannot assemble (the fingers would land on the
     fixture: the collision check ends it).
   - **burr** (p = 0.35): a burr ring 7–12 mm down the bore, 2 mm long. Its resistance grows with
-    the insertion speed (shaving is rate-dependent: 1.5 N + 700 N·s/m × speed, ≈ 10 N at the
-    12 mm/s of a normal insertion, above the ≈ 6 N at which the peg slides in the 10 N grip):
+    the insertion speed (shaving is rate-dependent: 1.5 N + 700 N·s/m × speed, ≈ 12.7 N at the
+    16 mm/s of a normal insertion, above the ≈ 6 N at which the peg slides in the 10 N grip):
     the first insertion stalls on it (``jammed``) deep in the bore. ``insert_gentle`` (3 mm/s,
     ≈ 3.6 N) shaves through. Driving into it at speed a second time (``insert_straight``,
     ``wiggle``'s push after its rocking) or pulling the peg back across it (``retreat``,
@@ -56,7 +56,8 @@ Hidden variation (per episode, separate seeded streams)
 
 Time budget: :attr:`PegInHoleTask.default_timeout_s` = 12 s (an oracle episode takes 3–8 s;
 wrong recovery loops run out of it). Pace: free-space moves at up to 1 m/s with 3 m/s²; the
-approach to contact, the search and the insertion slow (12 mm/s, the gentle push 3 mm/s).
+approach to contact, the search and the insertion slow (touch 12 mm/s, insertion 16 mm/s,
+the gentle push 3 mm/s).
 
 Options: ``align_tactile``, ``insert_straight``, ``spiral_search``, ``wiggle``,
 ``insert_gentle``, ``retreat``, ``regrasp`` — the agent side, on its belief of the in-hand pose

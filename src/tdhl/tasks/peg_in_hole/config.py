@@ -67,8 +67,8 @@ class PegInHoleConfig:
     """The burr's resistance to a peg crawling through it (N)."""
     burr_rate_n_s_m: float = 700.0
     """Rate term of the burr's resistance per m/s of insertion speed (N·s/m): shaving a ridge
-    takes a force that grows with the strain rate, so at the 12 mm/s of a normal insertion it
-    resists with ≈ 10 N (the peg slides in the 10 N grip at ≈ 6 N: a stall), at 3 mm/s with
+    takes a force that grows with the strain rate, so at the 16 mm/s of a normal insertion it
+    resists with ≈ 12.7 N (the peg slides in the 10 N grip at ≈ 6 N: a stall), at 3 mm/s with
     ≈ 3.6 N (it shaves through)."""
     burr_gall_speed_m_s: float = 0.006
     """A peg driven into the burr above this speed a second time, or pulled back out across it,

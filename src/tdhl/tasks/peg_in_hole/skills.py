@@ -160,7 +160,10 @@ class PegMoves:
     TOUCH_M_S = 0.012
     """Descent speed near the fixture (m/s): slow enough that the touch event stops it within
     ~0.5 mm of in-hand slide."""
-    INSERT_M_S = 0.012
+    INSERT_M_S = 0.016
+    """Insertion speed (m/s): a burr resists it with ≈ 12.7 N, so the first push stalls on
+    one (it was 12 mm/s; 16 mm/s with the 3.5 mm gentle push brought the oracle's mean time
+    from 5.44 to 4.90 s at the same 97 % over 100 trials)."""
     COMPLY_M_S_PER_N = 0.0005
     """Sideways hand speed per newton of pad-force imbalance while inserting (m/s/N)."""
     COMPLY_DEADBAND_N = 1.0
@@ -502,9 +505,11 @@ class PegSkills(PegMoves):
     stays clear of it."""
     GENTLE_M_S = 0.003
     """``insert_gentle``'s push speed (m/s): a low insertion force."""
-    GENTLE_FOR_M = 0.006
+    GENTLE_FOR_M = 0.0035
     """How far past where the peg stalled ``insert_gentle`` pushes slowly (m), then at the
-    insertion speed."""
+    insertion speed: a stall leaves the end at a burr's upper edge less the 0.3 mm back-off, so
+    3.5 mm covers the 2 mm band with 1.2 mm to spare (it was 6 mm: 0.8 s more per gentle push,
+    no success more in the 42 of 100 oracle trials that push gently)."""
 
     def _transfer(self, motions: Motions, pose: Array) -> bool:
         """A free-space move at the arm's pace (:attr:`FAST_M_S`, :attr:`FAST_ACCEL_M_S2`)."""
@@ -895,7 +900,7 @@ PEG_OPTIONS: tuple[OptionSpec, ...] = (
     OptionSpec(
         "insert_gentle",
         ("jammed",),
-        "push the stalled peg on at 3 mm/s (a low insertion force) for 6 mm, then at 12 mm/s to "
+        "push the stalled peg on at 3 mm/s (a low insertion force) for 3.5 mm, then at 16 mm/s to "
         "24 mm depth (estimated) unless it jams",
         run=PegSkills.insert_gentle,
         r_high=insertion_r_high,
