@@ -104,13 +104,13 @@ EXTRA_EPISODES: tuple[tuple[str, str, int], ...] = (
     # margin reflex): skill code that seed 3's episodes never reach.
     ("oracle", "slippery_vibration", 70),
 )
-AGENT_DIGESTS: dict[str, str] = {  # PegInHole's: with the 16 mm/s insertion (CHANGELOG)
+AGENT_DIGESTS: dict[str, str] = {  # PegInHole's: 16 mm/s insertion; tdhl/SV: 1.2M policy (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
     "scripted/grasp_place": "0c4aeb672ec06fd10fbe5d9a7dbae000f1e1acab0699f2739daeca958c9c3373",
     "tdhl/grasp_place": "bd30e679e8cc3b195291b7ab159b19f8fba454f76c76846ef115535b06dca975",
     "oracle/slippery_vibration": "82dfa5643b2d7bda7d2381b7e3397c74ccd409fcd74387938a8020975c4738e0",
     "scripted/slippery_vibration": "7ca4c5e1fe29da67647db95b3d7e753bc39134ee9826b7b09e2d63f5f4b771ef",  # noqa: E501
-    "tdhl/slippery_vibration": "2dc1c4a734f992ebb6d47c4b72e36d4767b5b8e7202ef292a4fc6bfc48458f85",
+    "tdhl/slippery_vibration": "e23a7b7a27a4f695496453e7b22b6861664d9b943d6856f0ae2f0ace7c19a2fe",
     "oracle/peg_in_hole": "df91f941d5fcf1241e8bb4229596a2b64dba54a78b5ab4406257099f31292f7d",
     "scripted/peg_in_hole": "939c44b56e0da9da4fa617d7a597dacf7832edad42f824ce290bfe10c3940a41",
     "tdhl/peg_in_hole": "939c44b56e0da9da4fa617d7a597dacf7832edad42f824ce290bfe10c3940a41",

@@ -147,8 +147,8 @@ STANDARD_STEPS: dict[str, int] = {
     "peg_in_hole": 600_000,
 }
 """The standard preset's budget per task (control ticks, every row alike): the budgets at which
-the shipped TDHL-RL policies were trained or beyond (GraspPlace 801k, SlipperyVibration 605k,
-which did not converge, PegInHole 405k; BENCHMARKS.md)."""
+the shipped TDHL-RL policies were trained or beyond (GraspPlace 801k, SlipperyVibration 1.2M,
+PegInHole 405k; BENCHMARKS.md)."""
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
