@@ -104,7 +104,7 @@ EXTRA_EPISODES: tuple[tuple[str, str, int], ...] = (
     # margin reflex): skill code that seed 3's episodes never reach.
     ("oracle", "slippery_vibration", 70),
 )
-AGENT_DIGESTS: dict[str, str] = {  # PegInHole's: 16 mm/s insertion; tdhl/SV: 1.2M policy (CHANGELOG)
+AGENT_DIGESTS: dict[str, str] = {  # PiH: 16 mm/s insertion; tdhl/SV: the 1.2M policy (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
     "scripted/grasp_place": "0c4aeb672ec06fd10fbe5d9a7dbae000f1e1acab0699f2739daeca958c9c3373",
     "tdhl/grasp_place": "bd30e679e8cc3b195291b7ab159b19f8fba454f76c76846ef115535b06dca975",
