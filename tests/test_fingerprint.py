@@ -100,8 +100,8 @@ AGENT_EPISODES: tuple[tuple[str, str], ...] = tuple(
     for algo in ("oracle", "scripted", "tdhl")
 )
 EXTRA_EPISODES: tuple[tuple[str, str, int], ...] = (
-    # A grasp felt near the pads' edge (re-grasped) and a ball creeping down the pads (the
-    # margin reflex): skill code that seed 3's episodes never reach.
+    # A grasp felt 10 mm off the pads' centre (it re-grasps): skill code that seed 3's
+    # episodes never reach (whether it reaches the creep reflex too was not checked).
     ("oracle", "slippery_vibration", 70),
 )
 AGENT_DIGESTS: dict[str, str] = {  # PiH: 16 mm/s insertion; tdhl/SV: the 1.2M policy (CHANGELOG)
