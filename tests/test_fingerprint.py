@@ -99,10 +99,13 @@ AGENT_EPISODES: tuple[tuple[str, str], ...] = tuple(
     for task in ("grasp_place", "slippery_vibration", "peg_in_hole")
     for algo in ("oracle", "scripted", "tdhl")
 )
-EXTRA_EPISODES: tuple[tuple[str, str, int], ...] = (
-    # A grasp felt 10 mm off the pads' centre (it re-grasps): skill code that seed 3's
-    # episodes never reach (whether it reaches the creep reflex too was not checked).
-    ("oracle", "slippery_vibration", 70),
+EXTRA_EPISODES: tuple[tuple[str, str, int, str], ...] = (
+    # (algo, task, seed, disturbance level): skill code that seed 3's episodes never reach.
+    # A grasp felt 10 mm off the pads' centre (it re-grasps; whether it reaches the creep
+    # reflex too was not checked).
+    ("oracle", "slippery_vibration", 70, "default"),
+    # A descent blocked on the bar's top (dim light): the guarded descent grasps from there.
+    ("oracle", "grasp_place", 26, "stress"),
 )
 AGENT_DIGESTS: dict[str, str] = {  # PiH: 16 mm/s insertion; tdhl/SV: the 1.2M policy (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
@@ -115,17 +118,18 @@ AGENT_DIGESTS: dict[str, str] = {  # PiH: 16 mm/s insertion; tdhl/SV: the 1.2M p
     "scripted/peg_in_hole": "939c44b56e0da9da4fa617d7a597dacf7832edad42f824ce290bfe10c3940a41",
     "tdhl/peg_in_hole": "939c44b56e0da9da4fa617d7a597dacf7832edad42f824ce290bfe10c3940a41",
     "oracle/slippery_vibration@70": "622989f9c1f70f9b9ce1c14b07f17cbbeb935a9a878b0dfe7aec8888f2ef9d3e",  # noqa: E501
+    "oracle/grasp_place@26:stress": "354bf417d2cbef492f855ca882aa4e4ab452480fe8001175cb4bb22c81aee12c",  # noqa: E501
 }
 
 
-def agent_digest(algo: str, task: str, seed: int = AGENT_SEED) -> str:
+def agent_digest(algo: str, task: str, seed: int = AGENT_SEED, disturbance: str = "default") -> str:
     """SHA-256 of one whole seeded episode of ``algo`` (deterministic) on ``task``'s option
-    env, `default` disturbances."""
+    env at a disturbance level (`default` unless said)."""
     from tdhl.agents.registry import env_for, make_agent
     from tdhl.envs.registration import TASK_ENV_NAMES
 
     _, extra = env_for(algo, task)
-    env = gym.make(f"tdhl/{TASK_ENV_NAMES[task]}-v0", disturbance="default", **extra)
+    env = gym.make(f"tdhl/{TASK_ENV_NAMES[task]}-v0", disturbance=disturbance, **extra)
     try:
         agent = make_agent(algo, env, seed=AGENT_SEED)
         h = hashlib.sha256()
@@ -154,12 +158,17 @@ def test_agent_episode_fingerprint(algo: str, task: str) -> None:
     )
 
 
-@pytest.mark.parametrize(("algo", "task", "seed"), EXTRA_EPISODES)
-def test_extra_episode_fingerprint(algo: str, task: str, seed: int) -> None:
-    got = agent_digest(algo, task, seed)
-    assert got == AGENT_DIGESTS[f"{algo}/{task}@{seed}"], (
-        f"{algo} on {task}, seed {seed}: episode changed (digest {got}). If meant, update "
-        "AGENT_DIGESTS and say why in CHANGELOG.md."
+def _extra_key(algo: str, task: str, seed: int, disturbance: str) -> str:
+    level = "" if disturbance == "default" else f":{disturbance}"
+    return f"{algo}/{task}@{seed}{level}"
+
+
+@pytest.mark.parametrize(("algo", "task", "seed", "disturbance"), EXTRA_EPISODES)
+def test_extra_episode_fingerprint(algo: str, task: str, seed: int, disturbance: str) -> None:
+    got = agent_digest(algo, task, seed, disturbance)
+    assert got == AGENT_DIGESTS[_extra_key(algo, task, seed, disturbance)], (
+        f"{algo} on {task}, seed {seed} ({disturbance}): episode changed (digest {got}). "
+        "If meant, update AGENT_DIGESTS and say why in CHANGELOG.md."
     )
 
 
@@ -177,6 +186,6 @@ if __name__ == "__main__":  # print the digests
         print(f'    "{env_id}": "{rollout_digest(env_id)}",', file=sys.stdout)
     for algo, task in AGENT_EPISODES:
         print(f'    "{algo}/{task}": "{agent_digest(algo, task)}",', file=sys.stdout)
-    for algo, task, seed in EXTRA_EPISODES:
-        digest = agent_digest(algo, task, seed)
-        print(f'    "{algo}/{task}@{seed}": "{digest}",', file=sys.stdout)
+    for algo, task, seed, disturbance in EXTRA_EPISODES:
+        digest = agent_digest(algo, task, seed, disturbance)
+        print(f'    "{_extra_key(algo, task, seed, disturbance)}": "{digest}",', file=sys.stdout)

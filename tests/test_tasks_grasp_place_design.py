@@ -21,6 +21,7 @@ from tdhl.agents.policies.grasp_place import (
     scripted_choice,
 )
 from tdhl.sim.catalog import ObjectSpec
+from tdhl.sim.ur5e import PALM_TO_TCP_M
 from tdhl.tasks.base import TaskSettings
 from tdhl.tasks.grasp_place import (
     FRAGILE_FORCE_RANGE_N,
@@ -247,3 +248,47 @@ def test_an_object_lost_in_transport_is_a_drop(task: GraspPlaceTask) -> None:
     assert event == "lost" and r_high == -1.0 and task.done()
     info = task.episode_info()
     assert not info["success"] and info["reason"] == "dropped"
+
+
+def test_a_blocked_descent_grasps_from_where_it_stopped(
+    task: GraspPlaceTask, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Vision that puts a tall bar's top 20 mm low (dim light's σ is 6 mm) brings the palm onto
+    the top in the slow descent: the guarded descent stops there and the grasp closes from where
+    it stopped, a few mm above the planned pose, and lifts; without the guard's allowance the
+    same option fails, "grasp pose not reached" (6 of the oracle's 100 stress episodes did,
+    issue 16)."""
+    import dataclasses
+
+    from tdhl.sim.catalog import load_catalog
+
+    spec = next(s for s in load_catalog().objects if s.name == "rubber_sleeved_bar")
+
+    def grasp(short_m: float) -> tuple[str, float, object]:
+        monkeypatch.setattr(GraspSkills, "GUARD_SHORT_M", short_m)
+        task.reset(0, spec)
+        true_estimate = task.estimator.estimate
+
+        def low(*args: object, **kwargs: object) -> object:
+            est = true_estimate(*args, **kwargs)  # type: ignore[arg-type]
+            position = np.asarray(est.position_m) - np.array([0.0, 0.0, 0.020])
+            return dataclasses.replace(est, position_m=position)
+
+        monkeypatch.setattr(task.estimator, "estimate", low)
+        outcome = task.run_option(task.option_index("grasp_power_firm"))
+        est = task.skills.belief.estimate
+        assert est is not None
+        planned_m = max(
+            0.0, float(est.extents_m[2]) / 2 - (PALM_TO_TCP_M - GraspSkills.PALM_CLEARANCE_M)
+        )
+        return (
+            outcome.event,
+            float(task.skills.belief.grasp_offset_m or 0.0) - planned_m,
+            task.episode_info().get("reason"),
+        )
+
+    event, above_m, _ = grasp(GraspSkills.GUARD_SHORT_M)
+    assert event == "lifted" and task.phase == "held"
+    assert 0.004 < above_m <= GraspSkills.GUARD_SHORT_M  # it closed above the planned pose
+    event, _, reason = grasp(0.0)
+    assert event == "failed" and reason == "grasp pose not reached"

@@ -127,6 +127,15 @@ class GraspSkills:
     FINE_ACCEL_M_S2 = 1.5
     """The last :attr:`FINE_ZONE_M` before contact and the set-down (m/s, m/s²)."""
     FINE_ZONE_M = 0.01
+    GUARD_LAG_M = 0.002
+    """The slow descent counts as blocked once the TCP lags its reference by this (m): a free
+    descent at :attr:`FINE_M_S` lags < 0.5 mm; against the object's top the lag levels off at
+    2.3–3 mm (traced stress stalls; 3 mm was not always reached)."""
+    GUARD_SHORT_M = 0.012
+    """A descent blocked at most this far (m) above the grasp pose still grasps, from where it
+    stopped: the pads are 20 mm tall, so they straddle the object's middle yet."""
+    GUARD_LATERAL_M = 0.004
+    """... if the TCP stands within this (m) of the approach line."""
     PROBE_FORCE_N = 3.0
     STROKE_M_S = 0.05
     """Speed of the stroke probe's 1 cm draw up the object and back (m/s)."""
@@ -252,11 +261,42 @@ class GraspSkills:
                 raise OptionAbort("failed", "grasp pose not reached")
         elif not self._fast(motions, above) or not self._fast(motions, pre):
             raise OptionAbort("failed", "approach not reached")
-        if not self._fine(motions, grasp):
-            raise OptionAbort("failed", "grasp pose not reached")
+        grasp, h = self._guarded_descent(motions, grasp, up, h)
         self.belief.grasp_pose_m = grasp
         self.belief.grasp_offset_m = h
         return yaw, float(grasp[2, 3]), h
+
+    def _guarded_descent(
+        self, motions: Motions, grasp: Array, up: Array, h: float
+    ) -> tuple[Array, float]:
+        """The slow last stretch to ``grasp`` as a guarded move: it stops as soon as the arm
+        lags its reference by :attr:`GUARD_LAG_M` (the palm or a pad met the object's top or
+        the support, where vision put them lower than they are). Stopped within
+        :attr:`GUARD_SHORT_M` of the grasp pose (along ``up``, on the approach line), the pads
+        straddle the object and the grasp closes from there: (the pose it closes at, its offset
+        above the estimated centre along ``up``); stopped farther up or off the line, the
+        option fails ("grasp pose not reached")."""
+        ctrl = self._cell.controller
+
+        def blocked() -> bool:
+            return ctrl.last_tracking_error_m > self.GUARD_LAG_M
+
+        if (
+            motions.move(
+                grasp, self.FINE_M_S, timeout_s=2.0, accel_m_s2=self.FINE_ACCEL_M_S2, until=blocked
+            )
+            and not blocked()
+        ):
+            return grasp, h
+        d = self._cell.robot.tcp_pose_world()[:3, 3] - grasp[:3, 3]
+        short = float(d @ up)
+        lateral = float(np.linalg.norm(d - short * up))
+        if not 0.0 <= short <= self.GUARD_SHORT_M or lateral > self.GUARD_LATERAL_M:
+            raise OptionAbort("failed", "grasp pose not reached")
+        stop = grasp.copy()
+        stop[:3, 3] = grasp[:3, 3] + up * short
+        motions.move(stop, self.FINE_M_S, timeout_s=0.2, accel_m_s2=self.FINE_ACCEL_M_S2)
+        return stop, h + short
 
     def _retreat_up(self, motions: Motions, dz_m: float = 0.05) -> None:
         """Back off from where the TCP is: straight up, or, tilted over a slope, along the
