@@ -107,10 +107,10 @@ EXTRA_EPISODES: tuple[tuple[str, str, int, str], ...] = (
     # A descent blocked on the bar's top (dim light): the guarded descent grasps from there.
     ("oracle", "grasp_place", 26, "stress"),
 )
-AGENT_DIGESTS: dict[str, str] = {  # PiH: 16 mm/s insertion; tdhl/SV: the 1.2M policy (CHANGELOG)
+AGENT_DIGESTS: dict[str, str] = {  # tdhl/GP and tdhl/SV: the 1.2M policies (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
     "scripted/grasp_place": "0c4aeb672ec06fd10fbe5d9a7dbae000f1e1acab0699f2739daeca958c9c3373",
-    "tdhl/grasp_place": "bd30e679e8cc3b195291b7ab159b19f8fba454f76c76846ef115535b06dca975",
+    "tdhl/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
     "oracle/slippery_vibration": "82dfa5643b2d7bda7d2381b7e3397c74ccd409fcd74387938a8020975c4738e0",
     "scripted/slippery_vibration": "7ca4c5e1fe29da67647db95b3d7e753bc39134ee9826b7b09e2d63f5f4b771ef",  # noqa: E501
     "tdhl/slippery_vibration": "e23a7b7a27a4f695496453e7b22b6861664d9b943d6856f0ae2f0ace7c19a2fe",

@@ -146,9 +146,9 @@ STANDARD_STEPS: dict[str, int] = {
     "slippery_vibration": 1_200_000,
     "peg_in_hole": 600_000,
 }
-"""The standard preset's budget per task (control ticks, every row alike): the budgets at which
-the shipped TDHL-RL policies were trained or beyond (GraspPlace 801k, SlipperyVibration 1.2M,
-PegInHole 405k; BENCHMARKS.md)."""
+"""The standard preset's budget per task (control ticks, every row alike, TDHL-RL retrained
+too): about the budgets of the shipped TDHL-RL policies (GraspPlace 1.2M — its 801k
+predecessor scored the same 87 % —, SlipperyVibration 1.2M, PegInHole 405k; BENCHMARKS.md)."""
 
 PRESETS: dict[str, Preset] = {
     "smoke": Preset(
