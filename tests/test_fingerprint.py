@@ -106,6 +106,8 @@ EXTRA_EPISODES: tuple[tuple[str, str, int, str], ...] = (
     ("oracle", "slippery_vibration", 70, "default"),
     # A descent blocked on the bar's top (dim light): the guarded descent grasps from there.
     ("oracle", "grasp_place", 26, "stress"),
+    # Dim light: the hole estimate's calibration offset unscaled, its jitter tripled.
+    ("oracle", "peg_in_hole", 1, "stress"),
 )
 AGENT_DIGESTS: dict[str, str] = {  # tdhl/GP and tdhl/SV: the 1.2M policies (CHANGELOG)
     "oracle/grasp_place": "7051e5cc66a7a4b3ea0725c5a2d90eb1a0ad021225480ea828b9b4f99d6c66a1",
@@ -119,6 +121,7 @@ AGENT_DIGESTS: dict[str, str] = {  # tdhl/GP and tdhl/SV: the 1.2M policies (CHA
     "tdhl/peg_in_hole": "939c44b56e0da9da4fa617d7a597dacf7832edad42f824ce290bfe10c3940a41",
     "oracle/slippery_vibration@70": "622989f9c1f70f9b9ce1c14b07f17cbbeb935a9a878b0dfe7aec8888f2ef9d3e",  # noqa: E501
     "oracle/grasp_place@26:stress": "354bf417d2cbef492f855ca882aa4e4ab452480fe8001175cb4bb22c81aee12c",  # noqa: E501
+    "oracle/peg_in_hole@1:stress": "fa55b0622ba6b602c60d8034935b7fb3313423106d3c807ead5119f7c742ab64",  # noqa: E501
 }
 
 

@@ -315,3 +315,25 @@ def test_a_damage_on_the_seating_tick_is_still_a_failure(task: PegInHoleTask) ->
     task._damage = "galled: set by the test"
     info = task._judge(None)
     assert not info["success"] and "galled: set by the test" in str(info["reason"])
+
+
+def test_dim_light_does_not_scale_the_calibration_offset() -> None:
+    """The hole estimate's per-episode offset (camera to robot) is the same in dim light; its
+    per-look jitter triples and the reported bound grows by three times the added jitter."""
+    normal = PegInHoleTask(TaskSettings(disturbance="default", lighting="normal"))
+    dim = PegInHoleTask(TaskSettings(disturbance="default", lighting="dim"))
+    try:
+        cfg = normal.config
+        spreads = []
+        for t in (normal, dim):
+            t.reset(4)
+            looks = np.array([t._look()[:2] for _ in range(200)])
+            spreads.append(float(looks.std(axis=0).mean()))
+        assert normal.condition.hole_error_xy_m == dim.condition.hole_error_xy_m
+        assert dim._vision_bound_m == pytest.approx(
+            normal._vision_bound_m + 6.0 * cfg.vision_jitter_m
+        )
+        assert spreads[1] == pytest.approx(3.0 * spreads[0], rel=0.25)
+    finally:
+        normal.close()
+        dim.close()

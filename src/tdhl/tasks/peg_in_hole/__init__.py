@@ -17,9 +17,10 @@ Hidden variation (per episode, separate seeded streams)
   along the peg); the grasp settles under gravity, so the realised pose is read back from the
   simulator for the privileged view;
 * the vision estimate of the hole: with probability 0.5 a clear view (error ≤ 0.25 mm), otherwise
-  an error of 0.6–2 mm in a random direction, fixed for the episode (a calibration offset) plus a
-  0.1 mm jitter per look. The estimate reports its own uncertainty bound (as a detector's
-  covariance would), scaled like the error by the ``lighting`` setting;
+  an error of 0.6–2 mm in a random direction, fixed for the episode (a calibration offset, which
+  the light does not change) plus a 0.1 mm jitter per look, scaled by the ``lighting`` setting
+  (× 3 in dim light). The estimate reports its own uncertainty bound (as a detector's covariance
+  would): 0.25 or 2 mm plus three times the jitter the light adds;
 * the assembly condition (stream ``fit``, :func:`~tdhl.tasks.peg_in_hole.task.draw_fit`; the
   numbers are :class:`PegInHoleConfig`'s):
 

@@ -301,7 +301,12 @@ class PegInHoleTask(Task):
         self._pose_fixtures(peg.fixture_key, self.hole_xy)
         self._fixture = dataclasses.replace(self._fixtures[peg.fixture_key], hole_xy=self.hole_xy)
         self.hole_top_z = float(self._fixture.top_z_m)
-        # Vision: a clear view or a calibration error of up to 2 mm, scaled by the lighting.
+        # Vision: a clear view or a calibration error of up to 2 mm. The calibration offset
+        # (camera to robot) does not depend on the light; poor light makes the detector's
+        # per-look jitter and height error larger (both scale with the lighting factor), and
+        # the reported bound grows by three times the added jitter (issue 16: scaling the
+        # offset threefold put holes up to 6 mm off in `stress`, farther than a spiral can
+        # search in the time budget).
         factor = self.settings.lighting_factor()
         clear = bool(rng_vision.random() < cfg.vision_clear_probability)
         if clear:
@@ -311,8 +316,8 @@ class PegInHoleTask(Task):
             err = float(rng_vision.uniform(*cfg.vision_error_range_m))
             bound = cfg.vision_error_range_m[1]
         ang = float(rng_vision.uniform(-math.pi, math.pi))
-        bias = factor * err * np.array([math.cos(ang), math.sin(ang)])
-        self._vision_bound_m = factor * bound
+        bias = err * np.array([math.cos(ang), math.sin(ang)])
+        self._vision_bound_m = bound + 3.0 * cfg.vision_jitter_m * (factor - 1.0)
         self._height_bias_m = factor * float(rng_vision.normal(0.0, cfg.vision_height_sigma_m))
         self._vision_rng = rng_vision
         # The in-hand pose, then the grasp.
