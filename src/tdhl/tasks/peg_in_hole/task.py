@@ -301,12 +301,8 @@ class PegInHoleTask(Task):
         self._pose_fixtures(peg.fixture_key, self.hole_xy)
         self._fixture = dataclasses.replace(self._fixtures[peg.fixture_key], hole_xy=self.hole_xy)
         self.hole_top_z = float(self._fixture.top_z_m)
-        # Vision: a clear view or a calibration error of up to 2 mm. The calibration offset
-        # (camera to robot) does not depend on the light; poor light makes the detector's
-        # per-look jitter and height error larger (both scale with the lighting factor), and
-        # the reported bound grows by three times the added jitter (issue 16: scaling the
-        # offset threefold put holes up to 6 mm off in `stress`, farther than a spiral can
-        # search in the time budget).
+        # Vision: a clear view or a calibration offset of up to 2 mm, which the light does not
+        # change; the light scales the jitter and height error, the bound grows by 3 × jitter.
         factor = self.settings.lighting_factor()
         clear = bool(rng_vision.random() < cfg.vision_clear_probability)
         if clear:
