@@ -21,7 +21,6 @@ from tdhl.agents.policies.grasp_place import (
     scripted_choice,
 )
 from tdhl.sim.catalog import ObjectSpec
-from tdhl.sim.ur5e import PALM_TO_TCP_M
 from tdhl.tasks.base import TaskSettings
 from tdhl.tasks.grasp_place import (
     FRAGILE_FORCE_RANGE_N,
@@ -276,11 +275,7 @@ def test_a_blocked_descent_grasps_from_where_it_stopped(
 
         monkeypatch.setattr(task.estimator, "estimate", low)
         outcome = task.run_option(task.option_index("grasp_power_firm"))
-        est = task.skills.belief.estimate
-        assert est is not None
-        planned_m = max(
-            0.0, float(est.extents_m[2]) / 2 - (PALM_TO_TCP_M - GraspSkills.PALM_CLEARANCE_M)
-        )
+        planned_m = task.skills._grasp_pose("power")[3]  # the offset planned on that estimate
         return (
             outcome.event,
             float(task.skills.belief.grasp_offset_m or 0.0) - planned_m,
